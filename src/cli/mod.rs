@@ -1,0 +1,44 @@
+//! Subcommands. Each lives in its own file and returns an [`ExitCode`]; errors carry their
+//! whole cause chain to stderr.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod compensate;
+mod fk;
+pub mod io;
+
+/// Absolute-accuracy compensation of ABB robot joint targets.
+#[derive(Parser, Debug)]
+#[command(name = "abscomp", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Forward kinematics: joint CSV (q1..q6, deg) on stdin, measured point CSV (mm) on stdout.
+    Fk(fk::Args),
+    /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
+    Compensate(compensate::Args),
+}
+
+/// Parses the command line and runs the subcommand.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Fk(a) => fk::run(a),
+        Command::Compensate(a) => compensate::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            if io::is_broken_pipe(&e) {
+                return ExitCode::SUCCESS;
+            }
+            eprintln!("abscomp: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

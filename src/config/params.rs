@@ -1,0 +1,449 @@
+//! The parameter file (TOML): the 29 identified errors and the measured-point offset that
+//! the daemon loads and `abscomp identify` writes. The format is documented in
+//! `config/README.md`.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+use crate::kinematics::ErrorParams;
+
+/// Largest plausible length error, mm: anything bigger is a unit mistake or a bad fit.
+pub const MAX_LENGTH_ERROR_MM: f64 = 5.0;
+/// Largest plausible angle error, rad (about 2.9°).
+pub const MAX_ANGLE_ERROR_RAD: f64 = 0.05;
+/// Largest plausible measured-point offset from the flange, mm, per coordinate.
+pub const MAX_TOOL_MM: f64 = 1000.0;
+/// Largest plausible anchor coordinate, mm.
+pub const MAX_ANCHOR_MM: f64 = 100_000.0;
+
+/// A loaded, validated parameter file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamFile {
+    /// The 29 geometric errors.
+    pub errors: ErrorParams,
+    /// The measured point in the flange frame {6}, mm.
+    pub tool_mm: [f64; 3],
+    /// The robot model these errors apply to, if the file names one.
+    pub robot_model: Option<String>,
+    /// How the file was made, when `abscomp identify` wrote it.
+    pub identification: Option<Identification>,
+    /// The fitted fixed point of a distance-measurement identification (ignored by the daemon).
+    pub anchor: Option<Anchor>,
+    /// SHA-256 of the file's bytes, hex; empty for a file built in memory.
+    pub sha256: String,
+}
+
+/// Metadata written by `abscomp identify`.
+#[derive(Clone, Debug, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Identification {
+    /// When the file was written, RFC 3339 UTC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub created_utc: Option<String>,
+    /// The abscomp version that wrote it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub abscomp_version: Option<String>,
+    /// The measurement file, as given on the command line.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_file: Option<String>,
+    /// SHA-256 of the measurement file, hex.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_sha256: Option<String>,
+    /// `points` or `distances`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
+    /// Number of poses used in the fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poses: Option<u64>,
+    /// Rows flagged as outliers and left out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outliers_removed: Option<u64>,
+    /// Numerical rank of the scaled identification Jacobian.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rank: Option<u64>,
+    /// Condition number of the identifiable subspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub condition_number: Option<f64>,
+    /// RMS of the fit residuals, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_rms_mm: Option<f64>,
+    /// Estimated measurement noise (1σ), mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_sigma_mm: Option<f64>,
+    /// `prior` (tool given) or `free` (tool fitted freely).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool_mode: Option<String>,
+    /// Parameters and combinations the data could not separate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unidentifiable: Option<Vec<String>>,
+    /// Free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub notes: Option<String>,
+}
+
+/// The fixed point and length offset of a draw-wire identification: the predicted length
+/// is `|P(q) − anchor| + length_offset_mm`.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Anchor {
+    /// Anchor x in {m}, mm.
+    pub x_mm: f64,
+    /// Anchor y in {m}, mm.
+    pub y_mm: f64,
+    /// Anchor z in {m}, mm.
+    pub z_mm: f64,
+    /// Constant added to the distance, mm.
+    pub length_offset_mm: f64,
+}
+
+/// Why a parameter file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamFileError {
+    /// The file could not be read.
+    #[error("cannot read parameter file {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// TOML syntax error, unknown key or wrong type; toml's message names line and key.
+    #[error("parameter file {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What toml said.
+        message: String,
+    },
+    /// A value is the wrong length, not finite or implausible.
+    #[error("parameter file {path}: key `{key}`: {message}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// The key at fault, e.g. `errors.da_mm[3]`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RawFile {
+    errors: RawErrors,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tool: Option<RawTool>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    robot: Option<RawRobot>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    identification: Option<Identification>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    anchor: Option<Anchor>,
+}
+
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RawErrors {
+    da_mm: Vec<f64>,
+    dd_mm: Vec<f64>,
+    dalpha_rad: Vec<f64>,
+    dtheta_rad: Vec<f64>,
+    dbeta_rad: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RawTool {
+    #[serde(default)]
+    x_mm: f64,
+    #[serde(default)]
+    y_mm: f64,
+    #[serde(default)]
+    z_mm: f64,
+}
+
+#[derive(Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct RawRobot {
+    model: String,
+}
+
+impl ParamFile {
+    /// A parameter set built in memory (no file, no checksum).
+    pub fn from_parts(errors: ErrorParams, tool_mm: [f64; 3]) -> ParamFile {
+        ParamFile {
+            errors,
+            tool_mm,
+            robot_model: None,
+            identification: None,
+            anchor: None,
+            sha256: String::new(),
+        }
+    }
+
+    /// The paper's Table II errors with a zero tool.
+    pub fn paper_table_ii() -> ParamFile {
+        ParamFile::from_parts(ErrorParams::paper_table_ii(), [0.0; 3])
+    }
+
+    /// Reads and validates a parameter file.
+    pub fn load(path: &Path) -> Result<ParamFile, ParamFileError> {
+        let shown = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| ParamFileError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        ParamFile::from_bytes(&bytes, &shown)
+    }
+
+    /// Parses and validates a parameter file's bytes; `origin` names it in errors.
+    pub fn from_bytes(bytes: &[u8], origin: &str) -> Result<ParamFile, ParamFileError> {
+        let text = std::str::from_utf8(bytes).map_err(|e| ParamFileError::Parse {
+            path: origin.to_string(),
+            message: format!("not UTF-8 text: {e}"),
+        })?;
+        let raw: RawFile = toml::from_str(text).map_err(|e| ParamFileError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        let mut file = raw.validate(origin)?;
+        file.sha256 = sha256_hex(bytes);
+        Ok(file)
+    }
+
+    /// The file's TOML text, in the documented layout (validated on the way back in).
+    pub fn to_toml_string(&self) -> String {
+        let e = &self.errors;
+        let raw = RawFile {
+            errors: RawErrors {
+                da_mm: e.da_mm.to_vec(),
+                dd_mm: e.dd_mm.to_vec(),
+                dalpha_rad: e.dalpha_rad.to_vec(),
+                dtheta_rad: e.dtheta_rad.to_vec(),
+                dbeta_rad: e.dbeta_rad,
+            },
+            tool: Some(RawTool {
+                x_mm: self.tool_mm[0],
+                y_mm: self.tool_mm[1],
+                z_mm: self.tool_mm[2],
+            }),
+            robot: self.robot_model.clone().map(|model| RawRobot { model }),
+            identification: self.identification.clone(),
+            anchor: self.anchor,
+        };
+        let body = toml::to_string(&raw).unwrap_or_default();
+        format!(
+            "# abscomp parameter file: the 29 geometric errors in the order of spec/kinematics.md\n\
+             # (a_{{-1}}..a_5, d_0..d_6 in mm; alpha_{{-1}}..alpha_5, theta_0..theta_6, beta in rad)\n\
+             # and the measured point in the flange frame {{6}} in mm.\n{body}"
+        )
+    }
+}
+
+impl RawFile {
+    fn validate(self, origin: &str) -> Result<ParamFile, ParamFileError> {
+        let invalid = |key: String, message: String| ParamFileError::Invalid {
+            path: origin.to_string(),
+            key,
+            message,
+        };
+        let groups: [(&str, &Vec<f64>, f64, &str); 4] = [
+            (
+                "errors.da_mm",
+                &self.errors.da_mm,
+                MAX_LENGTH_ERROR_MM,
+                "mm",
+            ),
+            (
+                "errors.dd_mm",
+                &self.errors.dd_mm,
+                MAX_LENGTH_ERROR_MM,
+                "mm",
+            ),
+            (
+                "errors.dalpha_rad",
+                &self.errors.dalpha_rad,
+                MAX_ANGLE_ERROR_RAD,
+                "rad",
+            ),
+            (
+                "errors.dtheta_rad",
+                &self.errors.dtheta_rad,
+                MAX_ANGLE_ERROR_RAD,
+                "rad",
+            ),
+        ];
+        let mut arrays = [[0.0; 7]; 4];
+        for (g, (key, values, max, unit)) in groups.iter().enumerate() {
+            if values.len() != 7 {
+                return Err(invalid(
+                    key.to_string(),
+                    format!(
+                        "expected 7 values (frame {{m}} then links 1 to 6), found {}",
+                        values.len()
+                    ),
+                ));
+            }
+            for (i, v) in values.iter().enumerate() {
+                check_value(&format!("{key}[{i}]"), *v, *max, unit)
+                    .map_err(|m| invalid(format!("{key}[{i}]"), m))?;
+                arrays[g][i] = *v;
+            }
+        }
+        check_value(
+            "errors.dbeta_rad",
+            self.errors.dbeta_rad,
+            MAX_ANGLE_ERROR_RAD,
+            "rad",
+        )
+        .map_err(|m| invalid("errors.dbeta_rad".into(), m))?;
+        let tool = self
+            .tool
+            .map(|t| [t.x_mm, t.y_mm, t.z_mm])
+            .unwrap_or([0.0; 3]);
+        for (i, name) in ["tool.x_mm", "tool.y_mm", "tool.z_mm"].iter().enumerate() {
+            check_value(name, tool[i], MAX_TOOL_MM, "mm")
+                .map_err(|m| invalid(name.to_string(), m))?;
+        }
+        if let Some(a) = &self.anchor {
+            let fields = [
+                ("anchor.x_mm", a.x_mm),
+                ("anchor.y_mm", a.y_mm),
+                ("anchor.z_mm", a.z_mm),
+                ("anchor.length_offset_mm", a.length_offset_mm),
+            ];
+            for (name, v) in fields {
+                check_value(name, v, MAX_ANCHOR_MM, "mm")
+                    .map_err(|m| invalid(name.to_string(), m))?;
+            }
+        }
+        Ok(ParamFile {
+            errors: ErrorParams {
+                da_mm: arrays[0],
+                dd_mm: arrays[1],
+                dalpha_rad: arrays[2],
+                dtheta_rad: arrays[3],
+                dbeta_rad: self.errors.dbeta_rad,
+            },
+            tool_mm: tool,
+            robot_model: self.robot.map(|r| r.model),
+            identification: self.identification,
+            anchor: self.anchor,
+            sha256: String::new(),
+        })
+    }
+}
+
+fn check_value(_key: &str, v: f64, max: f64, unit: &str) -> Result<(), String> {
+    if !v.is_finite() {
+        return Err(format!("{v} is not a finite number"));
+    }
+    if v.abs() > max {
+        return Err(format!(
+            "{v} {unit} is implausibly large (limit ±{max} {unit}); check the units"
+        ));
+    }
+    Ok(())
+}
+
+/// SHA-256 of `bytes` as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ISSUE_FILE: &str = r#"
+[errors]            # the 29 parameters, order and units as in spec/kinematics.md
+da_mm      = [0.010, 0.010, 0.015, 0.022, 0.038, 0.052, 0.046]   # a_{-1} .. a_5
+dd_mm      = [0.010, 0.012, 0.023, 0.048, 0.062, 0.039, 0.040]   # d_0 .. d_6
+dalpha_rad = [1e-4, 1e-4, 1e-4, 3e-4, 2e-4, 5e-4, 4e-4]          # alpha_{-1} .. alpha_5
+dtheta_rad = [1e-4, 1e-4, 2e-4, 4e-4, 5e-4, 6e-4, 6e-4]          # theta_0 .. theta_6
+dbeta_rad  = 2e-4
+[tool]              # measured point (SMR centre) in the flange frame {6}; optional, default 0
+x_mm = 0.0
+y_mm = 0.0
+z_mm = 17.8109
+"#;
+
+    fn err(text: &str) -> String {
+        ParamFile::from_bytes(text.as_bytes(), "p.toml")
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn the_documented_example_loads() {
+        let p = ParamFile::from_bytes(ISSUE_FILE.as_bytes(), "p.toml").unwrap();
+        assert_eq!(p.errors, ErrorParams::paper_table_ii());
+        assert_eq!(p.tool_mm, [0.0, 0.0, 17.8109]);
+        assert_eq!(p.sha256.len(), 64);
+    }
+
+    #[test]
+    fn the_tool_section_is_optional() {
+        let text = ISSUE_FILE.split("[tool]").next().unwrap();
+        assert_eq!(
+            ParamFile::from_bytes(text.as_bytes(), "p").unwrap().tool_mm,
+            [0.0; 3]
+        );
+    }
+
+    #[test]
+    fn a_typo_in_a_key_is_refused_naming_it() {
+        let e = err(&ISSUE_FILE.replace("dd_mm ", "dd_m "));
+        assert!(e.contains("dd_m"), "{e}");
+        let e = err(&ISSUE_FILE.replace("z_mm", "zz_mm"));
+        assert!(e.contains("zz_mm"), "{e}");
+    }
+
+    #[test]
+    fn a_short_array_is_refused_naming_the_key() {
+        let e = err(&ISSUE_FILE.replace("0.052, 0.046]", "0.052]"));
+        assert!(e.contains("errors.da_mm") && e.contains("found 6"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_and_implausible_values_are_refused() {
+        let e = err(&ISSUE_FILE.replace("dbeta_rad  = 2e-4", "dbeta_rad = nan"));
+        assert!(
+            e.contains("errors.dbeta_rad") && e.contains("finite"),
+            "{e}"
+        );
+        let e = err(&ISSUE_FILE.replace("0.062, 0.039", "6.2, 0.039"));
+        assert!(
+            e.contains("errors.dd_mm[4]") && e.contains("implausibly"),
+            "{e}"
+        );
+        let e = err(&ISSUE_FILE.replace("3e-4, 2e-4, 5e-4", "3e-4, 0.2, 5e-4"));
+        assert!(e.contains("errors.dalpha_rad[4]"), "{e}");
+    }
+
+    #[test]
+    fn writing_then_reading_gives_the_same_parameters() {
+        let mut p = ParamFile::from_parts(ErrorParams::paper_table_ii(), [1.5, -2.0, 17.8109]);
+        p.robot_model = Some("ABB IRB 120".into());
+        p.anchor = Some(Anchor {
+            x_mm: 1.0,
+            y_mm: 2.0,
+            z_mm: 3.0,
+            length_offset_mm: -4.0,
+        });
+        p.identification = Some(Identification {
+            poses: Some(30),
+            rank: Some(21),
+            ..Default::default()
+        });
+        let text = p.to_toml_string();
+        let back = ParamFile::from_bytes(text.as_bytes(), "w.toml").unwrap();
+        assert_eq!(back.errors, p.errors);
+        assert_eq!(back.tool_mm, p.tool_mm);
+        assert_eq!(back.anchor, p.anchor);
+        assert_eq!(back.identification, p.identification);
+        assert_eq!(back.robot_model, p.robot_model);
+    }
+}

@@ -1,0 +1,17 @@
+//! Kinematics: the MDH chain with frame {m}, the Hayati β and the tool, its forward
+//! kinematics and analytic Jacobians. The convention is stated once, in [`mdh`].
+
+pub mod chain;
+pub mod errors;
+pub mod jacobian;
+pub mod mdh;
+pub mod robot;
+
+pub use chain::{deg_to_rad, rad_to_deg, ChainFrames, JointsRad, Kinematics};
+pub use errors::{ErrorParams, ErrorVector, N_ERRORS, PARAM_NAMES};
+pub use jacobian::{
+    flange_jacobian_of, param_jacobian_of, point_jacobian_of, ParamJacobian, PointJacobian,
+    N_PARAM_COLS,
+};
+pub use mdh::{Frame, Mdh};
+pub use robot::{RobotFileError, RobotModel};

@@ -1,0 +1,18 @@
+//! abscomp: makes an ABB industrial robot go where its off-line program says it should, by
+//! rewriting the joint targets of its RAPID programs with identified geometric errors.
+//!
+//! # Layout
+//!
+//! - [`kinematics`]: the MDH chain (convention stated once in [`kinematics::mdh`]) with the
+//!   measuring frame {m}, the Hayati β and the tool; forward kinematics and analytic
+//!   Jacobians; the 29 error parameters; robot models.
+//! - [`config`]: the parameter file (TOML) that identification writes and the daemon loads.
+//! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
+//!   checks and typed refusals.
+//!
+//! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
+//! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
+
+pub mod compensate;
+pub mod config;
+pub mod kinematics;

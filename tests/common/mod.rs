@@ -1,0 +1,102 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+// Table values that happen to be close to π/8 and friends are data, not constants.
+#![allow(clippy::approx_constant)]
+
+use std::path::PathBuf;
+
+/// The read-only `shared/` folder: `ABSCOMP_SHARED`, else `../shared` beside the checkout.
+/// `None` (with a message saying the test is skipped) when it is not there.
+pub fn shared_dir(test: &str) -> Option<PathBuf> {
+    let dir = match std::env::var_os("ABSCOMP_SHARED") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("shared"),
+    };
+    if dir.join("spec").is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "{test}: skipped, shared/ not found at {} (set ABSCOMP_SHARED)",
+            dir.display()
+        );
+        None
+    }
+}
+
+/// The 15 joint configurations of the paper's Table VII (degrees), in its order.
+pub const PAPER_CONFIGS_DEG: [[f64; 6]; 15] = [
+    [42.0, 11.0, 45.0, 0.0, 26.0, 12.0],
+    [30.0, 30.0, 30.0, 30.0, 30.0, 30.0],
+    [111.0, 29.0, 46.0, 33.0, 78.0, 61.0],
+    [19.0, 22.0, 44.0, -17.0, 26.0, 54.0],
+    [14.0, -3.0, 26.0, -10.0, 55.0, 21.0],
+    [-22.0, 42.0, -44.0, 7.0, 48.0, -10.0],
+    [-37.0, 3.0, 43.0, -1.0, 3.0, -51.0],
+    [-15.0, 60.0, -5.0, -10.0, -10.0, 15.0],
+    [16.0, 30.0, 11.0, 27.0, 8.0, 10.0],
+    [11.0, 54.0, -15.0, -42.0, 45.0, -2.0],
+    [-130.0, -15.0, 55.0, -26.0, 19.0, 6.0],
+    [10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
+    [10.0, -20.0, 30.0, -30.0, 40.0, -40.0],
+    [22.0, 32.0, -12.0, 25.0, 41.0, 26.0],
+    [-80.0, -20.0, 14.0, 63.0, 24.0, 7.0],
+];
+
+/// Paper Table III, right-hand columns: exact ΔP (mm) of the 15 configurations.
+pub const TABLE_III_EXACT_MM: [[f64; 3]; 15] = [
+    [-0.2315, 0.2549, -0.1103],
+    [-0.1313, 0.3066, -0.0880],
+    [-0.2876, -0.1632, -0.0201],
+    [-0.1484, 0.3302, -0.1519],
+    [0.0225, 0.2991, -0.1354],
+    [0.2942, 0.1153, -0.1634],
+    [0.3144, 0.2054, -0.1936],
+    [0.1527, 0.3449, -0.2429],
+    [0.0277, 0.3217, -0.1183],
+    [-0.0355, 0.3208, -0.2677],
+    [0.2882, -0.3495, -0.2166],
+    [0.1110, 0.2954, -0.1089],
+    [0.1038, 0.2822, -0.1665],
+    [0.0099, 0.2899, -0.0698],
+    [0.2927, -0.2604, -0.0346],
+];
+
+/// Paper Table III, left-hand columns: the linearised model `J_δ·Δδ` (mm).
+pub const TABLE_III_LINEAR_MM: [[f64; 3]; 15] = [
+    [-0.2313, 0.2549, -0.1106],
+    [-0.1311, 0.3066, -0.0882],
+    [-0.2876, -0.1631, -0.0202],
+    [-0.1482, 0.3302, -0.1521],
+    [0.0228, 0.2990, -0.1355],
+    [0.2943, 0.1151, -0.1635],
+    [0.3145, 0.2052, -0.1937],
+    [0.1528, 0.3447, -0.2431],
+    [0.0279, 0.3216, -0.1184],
+    [-0.0353, 0.3207, -0.2680],
+    [0.2879, -0.3497, -0.2166],
+    [0.1113, 0.2953, -0.1090],
+    [0.1041, 0.2821, -0.1666],
+    [0.0101, 0.2899, -0.0699],
+    [0.2926, -0.2606, -0.0346],
+];
+
+/// Paper Table VII, first set: |ΔP| before and after compensation (mm).
+pub const TABLE_VII_FIRST_MM: [(f64, f64); 15] = [
+    (0.3616, 0.0002),
+    (0.3450, 0.0002),
+    (0.3313, 0.0002),
+    (0.3926, 0.0002),
+    (0.3291, 0.0002),
+    (0.3557, 0.0003),
+    (0.4225, 0.0003),
+    (0.4486, 0.0002),
+    (0.3439, 0.0001),
+    (0.4194, 0.0002),
+    (0.5021, 0.0005),
+    (0.3339, 0.0002),
+    (0.3437, 0.0003),
+    (0.2984, 0.0001),
+    (0.3933, 0.0003),
+];
