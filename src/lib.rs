@@ -9,6 +9,7 @@
 //! - [`config`]: the parameter file (TOML) that identification writes and the daemon loads.
 //! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
 //!   checks and typed refusals.
+//! - [`sim`]: seeded randomness and the simulated laser tracker.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
 //! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
@@ -16,3 +17,4 @@
 pub mod compensate;
 pub mod config;
 pub mod kinematics;
+pub mod sim;
