@@ -35,6 +35,9 @@ const ORIENTATION_LEVER_MM: f64 = 1000.0;
 /// lies below a threshold: moving along them would swing q4 and q6 against each other. It
 /// tries these thresholds in turn and keeps the first result within the allowed correction;
 /// the last, infinite one matches the position alone.
+/// Share of the weakest joint-space direction's squared norm on joints 4–6 above which a
+/// near-singularity counts as a wrist singularity.
+const WRIST_SHARE: f64 = 0.9;
 const WRIST_SINGULAR_THRESHOLDS: [f64; 8] = [0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, f64::INFINITY];
 
 /// How a target is compensated.
@@ -261,10 +264,47 @@ impl Compensator {
             Mode::Position => self.position_solve(&q, &target_point),
             Mode::Pose => match self.pose_solve(&q, &target) {
                 Some(s) if self.within_correction(&q, &s.q) => s,
-                _ => self.singular_fallback(&q, &target, &target_point),
+                // Only a wrist singularity may trade orientation for position. At a shoulder
+                // or elbow singularity the Newton result (too large) or its failure is kept,
+                // and the checks refuse it.
+                newton if self.wrist_singular(&q) => {
+                    let _ = newton;
+                    self.singular_fallback(&q, &target, &target_point)
+                }
+                Some(s) => s,
+                None => Solved {
+                    q,
+                    iterations: self.settings.max_iterations,
+                    singular: false,
+                },
             },
         };
         self.check(q_deg, &q, solved, &target, &target_point)
+    }
+
+    /// Whether the weakest direction of the flange Jacobian at `q` moves mainly the wrist
+    /// joints 4–6 (a wrist singularity) rather than the arm (shoulder or elbow).
+    fn wrist_singular(&self, q: &JointsRad) -> bool {
+        let mut j = self.actual.flange_jacobian(q);
+        // Make the rows comparable: translations (mm/rad) over a lever arm, rotations as is.
+        for r in 0..3 {
+            for c in 0..6 {
+                j[(r, c)] /= ORIENTATION_LEVER_MM;
+            }
+        }
+        let svd = j.svd(false, true);
+        let Some(v_t) = svd.v_t else { return false };
+        let Some((k, _)) = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+        else {
+            return false;
+        };
+        let v = v_t.row(k);
+        let wrist: f64 = (3..6).map(|c| v[c] * v[c]).sum();
+        wrist > WRIST_SHARE
     }
 
     fn within_correction(&self, q: &JointsRad, x: &JointsRad) -> bool {
