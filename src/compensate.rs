@@ -35,6 +35,9 @@ const ORIENTATION_LEVER_MM: f64 = 1000.0;
 /// lies below a threshold: moving along them would swing q4 and q6 against each other. It
 /// tries these thresholds in turn and keeps the first result within the allowed correction;
 /// the last, infinite one matches the position alone.
+/// A Newton step smaller than this (rad) leaves an error of the order of its square
+/// (1e-14 rad, 1e-11 mm at 1 m): far below the tolerance, which `check` verifies anyway.
+const NEWTON_STEP_DONE_RAD: f64 = 1e-7;
 /// Share of the weakest joint-space direction's squared norm on joints 4–6 above which a
 /// near-singularity counts as a wrist singularity.
 const WRIST_SHARE: f64 = 0.9;
@@ -313,32 +316,28 @@ impl Compensator {
     }
 
     /// Newton on the 6×6 flange Jacobian; `None` if it is singular or does not converge.
+    /// It stops once a step is so small that the error after it is below rounding (Newton
+    /// converges quadratically); [`Compensator::check`] then verifies the residual.
     fn pose_solve(&self, q: &JointsRad, target: &Frame) -> Option<Solved> {
-        let tol = self.settings.tolerance_mm;
         let mut x = *q;
-        for it in 0..=self.settings.max_iterations {
-            let fr = self.actual.frames(&x);
-            let f = &fr.after[6];
+        for it in 1..=self.settings.max_iterations {
+            let (f, j) = self.actual.flange_and_jacobian(&x);
             let e_p = target.pos - f.pos;
             let e_o = rotation_error(&target.rot, &f.rot);
-            if e_p.norm() < tol * 1e-3 && e_o.norm() * ORIENTATION_LEVER_MM < tol * 1e-3 {
-                return Some(Solved {
-                    q: x,
-                    iterations: it,
-                    singular: false,
-                });
-            }
-            if it == self.settings.max_iterations {
-                break;
-            }
             let e = Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
-            let j: Matrix6<f64> = flange_jacobian_of(&fr);
             let dx = j.lu().solve(&e)?;
             if !dx.iter().all(|v| v.is_finite()) || dx.amax() > 0.5 {
                 return None;
             }
             for i in 0..6 {
                 x[i] += dx[i];
+            }
+            if dx.amax() < NEWTON_STEP_DONE_RAD {
+                return Some(Solved {
+                    q: x,
+                    iterations: it,
+                    singular: false,
+                });
             }
         }
         None

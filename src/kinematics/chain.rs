@@ -3,7 +3,7 @@
 //!
 //! Joint angles are in radians here; the compensation and CLI layers take degrees.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix6, Vector3};
 
 use super::errors::ErrorParams;
 use super::mdh::{Frame, Mdh};
@@ -82,12 +82,40 @@ impl Kinematics {
     pub fn flange_frame(&self, q: &JointsRad) -> Frame {
         let mut f = self.base;
         for i in 0..6 {
-            f = f.compose(&self.links[i].transform(q[i]));
+            f = self.links[i].compose_onto(&f, q[i]);
             if i + 1 == self.hayati_after_link {
                 f = f.compose(&self.beta);
             }
         }
         f
+    }
+
+    /// The flange frame and the 6×6 flange Jacobian (rows `[v (mm/rad); ω]`) in one pass:
+    /// what each Newton step of the pose compensation needs.
+    pub fn flange_and_jacobian(&self, q: &JointsRad) -> (Frame, Matrix6<f64>) {
+        let mut axes = [Vector3::zeros(); 6];
+        let mut origins = [Vector3::zeros(); 6];
+        let mut f = self.base;
+        for i in 0..6 {
+            f = self.links[i].compose_onto(&f, q[i]);
+            axes[i] = f.rot.column(2).into_owned();
+            origins[i] = f.pos;
+            if i + 1 == self.hayati_after_link {
+                f = f.compose(&self.beta);
+            }
+        }
+        let mut j = Matrix6::zeros();
+        for i in 0..6 {
+            let v = axes[i].cross(&(f.pos - origins[i]));
+            let z = axes[i];
+            j[(0, i)] = v.x;
+            j[(1, i)] = v.y;
+            j[(2, i)] = v.z;
+            j[(3, i)] = z.x;
+            j[(4, i)] = z.y;
+            j[(5, i)] = z.z;
+        }
+        (f, j)
     }
 
     /// Flange pose {6} in {m} (translation in mm).
@@ -110,7 +138,7 @@ impl Kinematics {
         let mut f = self.base;
         for i in 0..6 {
             before[i + 1] = f;
-            f = f.compose(&self.links[i].transform(q[i]));
+            f = self.links[i].compose_onto(&f, q[i]);
             if i + 1 == self.hayati_after_link {
                 hayati_parent = f;
                 after[i + 1] = f;
@@ -150,6 +178,19 @@ mod tests {
         let k = Kinematics::nominal(&RobotModel::irb120(), [0.0; 3]);
         let p = k.point(&[0.0; 6]);
         assert!((p - Vector3::new(374.0, 0.0, 630.0)).norm() < 1e-9, "{p}");
+    }
+
+    #[test]
+    fn fused_jacobian_equals_the_frames_one() {
+        let k = Kinematics::new(
+            &RobotModel::irb120(),
+            &ErrorParams::paper_table_ii(),
+            [1.0, 2.0, 17.8],
+        );
+        let q = [0.3, -0.2, 0.5, 1.0, -0.7, 2.0];
+        let (f, j) = k.flange_and_jacobian(&q);
+        assert!((f.pos - k.flange_frame(&q).pos).norm() < 1e-12);
+        assert!((j - k.flange_jacobian(&q)).amax() < 1e-12);
     }
 
     #[test]

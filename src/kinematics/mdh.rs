@@ -105,6 +105,27 @@ impl Mdh {
     }
 }
 
+impl Mdh {
+    /// `parent · self.transform(q_rad)`, exploiting the link transform's zeros: about 30
+    /// multiplications instead of 36.
+    #[inline]
+    pub fn compose_onto(&self, parent: &Frame, q_rad: f64) -> Frame {
+        let (st, ct) = (q_rad + self.theta_offset_rad).sin_cos();
+        let (sa, ca) = (self.sin_alpha, self.cos_alpha);
+        let f0 = parent.rot.column(0);
+        let f1 = parent.rot.column(1);
+        let f2 = parent.rot.column(2);
+        let u = f1 * ca + f2 * sa;
+        let z = f2 * ca - f1 * sa;
+        let x = f0 * ct + u * st;
+        let y = u * ct - f0 * st;
+        Frame {
+            rot: Matrix3::from_columns(&[x, y, z]),
+            pos: parent.pos + f0 * self.a_mm + z * self.d_mm,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,6 +148,16 @@ mod tests {
             rx(0.3) * (Vector3::new(70.0, 0.0, 0.0) + rz(q + 0.1) * Vector3::new(0.0, 0.0, 302.0));
         assert!((f.rot - rot).norm() < 1e-14);
         assert!((f.pos - pos).norm() < 1e-12);
+    }
+
+    #[test]
+    fn compose_onto_equals_the_plain_product() {
+        let parent = Mdh::new(0.7, 3.0, -4.0, 0.2).transform(1.1);
+        let link = Mdh::new(-1.3, 70.0, 302.0, 0.4);
+        let a = link.compose_onto(&parent, -0.6);
+        let b = parent.compose(&link.transform(-0.6));
+        assert!((a.rot - b.rot).norm() < 1e-14);
+        assert!((a.pos - b.pos).norm() < 1e-12);
     }
 
     #[test]
