@@ -16,5 +16,6 @@
 
 pub mod compensate;
 pub mod config;
+pub mod demo;
 pub mod kinematics;
 pub mod sim;
