@@ -9,6 +9,8 @@
 //! - [`config`]: the parameter file (TOML) that identification writes and the daemon loads.
 //! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
 //!   checks and typed refusals.
+//! - [`rapid`]: the streaming RAPID scanner and byte-exact rewriter of `MoveAbsJ` targets
+//!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
@@ -17,4 +19,5 @@
 pub mod compensate;
 pub mod config;
 pub mod kinematics;
+pub mod rapid;
 pub mod sim;

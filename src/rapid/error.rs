@@ -1,0 +1,48 @@
+//! The rewriter's error: a kind plus the line and column it is about.
+
+use crate::compensate::Refusal;
+
+use super::finding::FindingKind;
+
+/// Why the rewrite stopped. After it, the rewriter emits nothing more.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("line {line}, column {column}: {kind}")]
+pub struct RewriteError {
+    /// 1-based line of the target or statement at fault.
+    pub line: u64,
+    /// 1-based column, in characters.
+    pub column: u64,
+    /// What is wrong.
+    pub kind: RewriteErrorKind,
+}
+
+/// What stopped the rewrite.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RewriteErrorKind {
+    /// The compensation of a target was refused (under either policy: an uncompensated
+    /// target is never forwarded silently).
+    #[error("compensation refused ({code}): {0}", code = .0.code())]
+    Refused(Refusal),
+    /// A target that text cannot reach, under [`super::Policy::Reject`].
+    #[error("{0} ({code}): {1}", code = .0.code())]
+    Finding(FindingKind, String),
+    /// A statement that holds a target is longer than the limit (or a name or declaration
+    /// start could not be classified within it).
+    #[error("statement longer than {limit_bytes} bytes (max_statement_bytes)")]
+    StatementTooLong {
+        /// The limit in force, bytes.
+        limit_bytes: usize,
+    },
+    /// A target or declaration that is not a literal `[[rax×6],[eax×6]]` where one must be.
+    #[error("malformed target: {0}")]
+    Malformed(String),
+    /// The input ended inside a statement that holds a target (no `;`).
+    #[error("input ends inside a statement that holds a target: no `;`")]
+    Unterminated,
+    /// The options are out of range.
+    #[error("invalid rewrite options: {0}")]
+    InvalidOptions(String),
+    /// Input was fed after [`super::StreamRewriter::finish`].
+    #[error("input fed after the end of the input")]
+    AfterFinish,
+}

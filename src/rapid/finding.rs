@@ -1,0 +1,102 @@
+//! Findings: targets that text rewriting cannot reach, and the policy that decides whether
+//! they stop the rewrite (`reject`, the default) or pass through and are reported (`warn`).
+
+use std::fmt;
+
+/// What to do with a [`Finding`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Policy {
+    /// A finding is an error naming its line; nothing more is emitted.
+    #[default]
+    Reject,
+    /// A finding is reported as an event; its text passes through unchanged.
+    Warn,
+}
+
+impl fmt::Display for Policy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Policy::Reject => "reject",
+            Policy::Warn => "warn",
+        })
+    }
+}
+
+impl std::str::FromStr for Policy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Policy, String> {
+        match s {
+            "reject" => Ok(Policy::Reject),
+            "warn" => Ok(Policy::Warn),
+            other => Err(format!("unknown policy `{other}`: expected reject or warn")),
+        }
+    }
+}
+
+/// Why a target cannot be compensated by rewriting text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FindingKind {
+    /// An array element (`j{5}`, `J{idx + 1}`) whose array is filled or changed at run time,
+    /// or not declared with a literal value in the stream.
+    ArrayElement,
+    /// A record built or changed at run time (`p := CJointT(); p.robax.rax_2 := -14;`), a
+    /// `VAR` declared without a literal value, or a record component.
+    RuntimeRecord,
+    /// A function result (`CalcJointT(…)`).
+    FunctionResult,
+    /// A name with no `jointtarget` declaration earlier in the stream (or a routine
+    /// parameter, whose value comes from the caller).
+    UndeclaredName,
+    /// A `PERS`: the controller keeps its value, so a rewritten initial value is used only
+    /// if the persistent does not already exist in the task.
+    Pers,
+}
+
+impl FindingKind {
+    /// A short machine-readable code: `array_element`, `runtime_record`,
+    /// `function_result`, `undeclared_name`, `pers`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            FindingKind::ArrayElement => "array_element",
+            FindingKind::RuntimeRecord => "runtime_record",
+            FindingKind::FunctionResult => "function_result",
+            FindingKind::UndeclaredName => "undeclared_name",
+            FindingKind::Pers => "pers",
+        }
+    }
+}
+
+impl fmt::Display for FindingKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            FindingKind::ArrayElement => "array element",
+            FindingKind::RuntimeRecord => "record built at run time",
+            FindingKind::FunctionResult => "function result",
+            FindingKind::UndeclaredName => "undeclared name",
+            FindingKind::Pers => "PERS",
+        })
+    }
+}
+
+/// A target that text rewriting cannot reach, with where it is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Finding {
+    /// 1-based line of the target (or of the statement that makes it unreachable).
+    pub line: u64,
+    /// 1-based column, in characters.
+    pub column: u64,
+    /// What kind of unreachable target it is.
+    pub kind: FindingKind,
+    /// A sentence for the person holding the file.
+    pub message: String,
+}
+
+impl fmt::Display for Finding {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "line {}, column {}: {}: {}",
+            self.line, self.column, self.kind, self.message
+        )
+    }
+}

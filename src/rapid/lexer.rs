@@ -1,0 +1,402 @@
+//! The RAPID lexer: an incremental state machine over bytes that can stop at any byte and
+//! resume when the next chunk arrives, even inside a token or a UTF-8 sequence.
+//!
+//! It skips white space and `!` comments, and yields identifiers, numbers (`3`, `-` is a
+//! separate token, `.5`, `5.`, `-245E-2`, `9E+09`), strings (`"…"` with `""` as a quote;
+//! a string ends at its line's end, as RAPID strings cannot span lines), `:=` and single
+//! punctuation bytes. It reads no text itself: a token is a span of the caller's buffer.
+
+/// What a token is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum TokKind {
+    /// A name or keyword: a letter, then letters, digits and `_`.
+    Ident,
+    /// A number literal without its sign; `ok` is false for a broken exponent (`9E`).
+    Number {
+        /// Whether the literal is complete.
+        ok: bool,
+    },
+    /// A string literal, quotes included.
+    Str,
+    /// `:=`.
+    Assign,
+    /// Any other single byte that is not white space.
+    Punct(u8),
+}
+
+/// One token: its kind, its span of absolute stream offsets and where it starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Token {
+    /// What the token is.
+    pub kind: TokKind,
+    /// Absolute offset of its first byte in the stream.
+    pub start: u64,
+    /// Absolute offset just past its last byte.
+    pub end: u64,
+    /// 1-based line of its first byte.
+    pub line: u64,
+    /// 1-based column (in characters) of its first byte.
+    pub col: u64,
+}
+
+impl Token {
+    /// Whether this token is the punctuation byte `b`.
+    pub fn is(&self, b: u8) -> bool {
+        self.kind == TokKind::Punct(b)
+    }
+}
+
+/// Where the lexer is between two bytes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum State {
+    /// Between tokens.
+    Space,
+    /// Inside a `!` comment, up to the end of the line.
+    Comment,
+    /// Inside a string.
+    Str,
+    /// Just after a `"` inside a string: `""` continues it, anything else ends it.
+    StrQuote,
+    /// Inside an identifier.
+    Ident,
+    /// Inside a number.
+    Num(NumPart),
+    /// A `.` that starts `.5` or is a lone dot.
+    LeadDot,
+    /// A `:` that starts `:=` or is a lone colon.
+    Colon,
+}
+
+/// Which part of a number the lexer is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NumPart {
+    /// Integer digits.
+    Int,
+    /// Just after the decimal point that follows integer digits (`5.`).
+    Dot,
+    /// Fraction digits.
+    Frac,
+    /// Just after `E`.
+    E,
+    /// Just after the exponent's sign.
+    ESign,
+    /// Exponent digits.
+    Exp,
+}
+
+/// The lexer's resumable state: position, line, column and the token in progress.
+#[derive(Clone, Debug)]
+pub(crate) struct Lexer {
+    /// State between bytes.
+    state: State,
+    /// Absolute offset of the next byte to read.
+    pos: u64,
+    /// 1-based line of the next byte.
+    line: u64,
+    /// 1-based column (characters) of the next byte.
+    col: u64,
+    /// Start of the token in progress.
+    tok_start: u64,
+    /// Line of the token in progress.
+    tok_line: u64,
+    /// Column of the token in progress.
+    tok_col: u64,
+}
+
+impl Default for Lexer {
+    fn default() -> Lexer {
+        Lexer {
+            state: State::Space,
+            pos: 0,
+            line: 1,
+            col: 1,
+            tok_start: 0,
+            tok_line: 1,
+            tok_col: 1,
+        }
+    }
+}
+
+impl Lexer {
+    /// Absolute offset of the next byte to read.
+    pub fn pos(&self) -> u64 {
+        self.pos
+    }
+
+    /// 1-based line of the next byte.
+    pub fn line(&self) -> u64 {
+        self.line
+    }
+
+    /// 1-based column of the next byte.
+    pub fn col(&self) -> u64 {
+        self.col
+    }
+
+    /// Start of a token in progress whose bytes must not be emitted yet (a name, number or
+    /// operator that may still matter); `None` in white space, comments and strings.
+    pub fn pending_start(&self) -> Option<u64> {
+        match self.state {
+            State::Ident | State::Num(_) | State::LeadDot | State::Colon => Some(self.tok_start),
+            State::Space | State::Comment | State::Str | State::StrQuote => None,
+        }
+    }
+
+    fn bump(&mut self, b: u8) {
+        self.pos += 1;
+        if b == b'\n' {
+            self.line += 1;
+            self.col = 1;
+        } else if b & 0xC0 != 0x80 {
+            self.col += 1;
+        }
+    }
+
+    fn begin(&mut self, state: State) {
+        self.state = state;
+        self.tok_start = self.pos;
+        self.tok_line = self.line;
+        self.tok_col = self.col;
+    }
+
+    fn token(&mut self, kind: TokKind) -> Token {
+        self.state = State::Space;
+        Token {
+            kind,
+            start: self.tok_start,
+            end: self.pos,
+            line: self.tok_line,
+            col: self.tok_col,
+        }
+    }
+
+    /// The next complete token from `buf` (whose first byte has absolute offset `origin`),
+    /// or `None` when `buf` is used up. With `eof`, a token in progress is completed.
+    pub fn next(&mut self, buf: &[u8], origin: u64, eof: bool) -> Option<Token> {
+        loop {
+            let i = (self.pos - origin) as usize;
+            let Some(&b) = buf.get(i) else {
+                return if eof { self.flush() } else { None };
+            };
+            match self.state {
+                State::Space => match b {
+                    b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c => {
+                        // Runs of blanks are common: skip them without the state match.
+                        let run = buf[i..]
+                            .iter()
+                            .position(|c| !matches!(c, b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c))
+                            .unwrap_or(buf.len() - i);
+                        for &c in &buf[i..i + run] {
+                            self.bump(c);
+                        }
+                    }
+                    b'!' => {
+                        self.state = State::Comment;
+                        self.bump(b);
+                    }
+                    b'"' => {
+                        self.begin(State::Str);
+                        self.bump(b);
+                    }
+                    b'a'..=b'z' | b'A'..=b'Z' | b'_' => {
+                        self.begin(State::Ident);
+                        self.bump(b);
+                    }
+                    b'0'..=b'9' => {
+                        self.begin(State::Num(NumPart::Int));
+                        self.bump(b);
+                    }
+                    b'.' => {
+                        self.begin(State::LeadDot);
+                        self.bump(b);
+                    }
+                    b':' => {
+                        self.begin(State::Colon);
+                        self.bump(b);
+                    }
+                    _ => {
+                        self.begin(State::Space);
+                        self.bump(b);
+                        return Some(self.token(TokKind::Punct(b)));
+                    }
+                },
+                State::Comment => {
+                    // The comment runs to the newline, which ends it (and is consumed here).
+                    let rest = &buf[i..];
+                    match rest.iter().position(|&c| c == b'\n') {
+                        Some(n) => {
+                            for &c in &rest[..=n] {
+                                self.bump(c);
+                            }
+                            self.state = State::Space;
+                        }
+                        None => {
+                            for &c in rest {
+                                self.bump(c);
+                            }
+                        }
+                    }
+                }
+                State::Str => {
+                    let rest = &buf[i..];
+                    match rest.iter().position(|&c| c == b'"' || c == b'\n') {
+                        Some(n) => {
+                            for &c in &rest[..n] {
+                                self.bump(c);
+                            }
+                            if rest[n] == b'"' {
+                                self.state = State::StrQuote;
+                                self.bump(b'"');
+                            } else {
+                                // A string cannot span lines: it ends before the newline, so
+                                // a missing quote cannot hide the rest of the program.
+                                return Some(self.token(TokKind::Str));
+                            }
+                        }
+                        None => {
+                            for &c in rest {
+                                self.bump(c);
+                            }
+                        }
+                    }
+                }
+                State::StrQuote => {
+                    if b == b'"' {
+                        self.state = State::Str;
+                        self.bump(b);
+                    } else {
+                        return Some(self.token(TokKind::Str));
+                    }
+                }
+                State::Ident => {
+                    let rest = &buf[i..];
+                    let n = rest
+                        .iter()
+                        .position(|c| !(c.is_ascii_alphanumeric() || *c == b'_'))
+                        .unwrap_or(rest.len());
+                    // Identifier bytes are ASCII: one column each.
+                    self.pos += n as u64;
+                    self.col += n as u64;
+                    if n < rest.len() {
+                        return Some(self.token(TokKind::Ident));
+                    }
+                }
+                State::Num(part) => {
+                    let next = match (part, b) {
+                        (NumPart::Int, b'0'..=b'9') => Some(NumPart::Int),
+                        (NumPart::Int, b'.') => Some(NumPart::Dot),
+                        (NumPart::Dot | NumPart::Frac, b'0'..=b'9') => Some(NumPart::Frac),
+                        (NumPart::Int | NumPart::Dot | NumPart::Frac, b'e' | b'E') => {
+                            Some(NumPart::E)
+                        }
+                        (NumPart::E, b'+' | b'-') => Some(NumPart::ESign),
+                        (NumPart::E | NumPart::ESign | NumPart::Exp, b'0'..=b'9') => {
+                            Some(NumPart::Exp)
+                        }
+                        _ => None,
+                    };
+                    match next {
+                        Some(p) => {
+                            self.state = State::Num(p);
+                            self.bump(b);
+                        }
+                        None => return Some(self.finish_number(part)),
+                    }
+                }
+                State::LeadDot => {
+                    if b.is_ascii_digit() {
+                        self.state = State::Num(NumPart::Frac);
+                        self.bump(b);
+                    } else {
+                        return Some(self.token(TokKind::Punct(b'.')));
+                    }
+                }
+                State::Colon => {
+                    if b == b'=' {
+                        self.bump(b);
+                        return Some(self.token(TokKind::Assign));
+                    }
+                    return Some(self.token(TokKind::Punct(b':')));
+                }
+            }
+        }
+    }
+
+    fn finish_number(&mut self, part: NumPart) -> Token {
+        let ok = !matches!(part, NumPart::E | NumPart::ESign);
+        self.token(TokKind::Number { ok })
+    }
+
+    /// Completes the token in progress at the end of the input.
+    fn flush(&mut self) -> Option<Token> {
+        match self.state {
+            State::Space | State::Comment => {
+                self.state = State::Space;
+                None
+            }
+            State::Str | State::StrQuote => Some(self.token(TokKind::Str)),
+            State::Ident => Some(self.token(TokKind::Ident)),
+            State::Num(part) => Some(self.finish_number(part)),
+            State::LeadDot => Some(self.token(TokKind::Punct(b'.'))),
+            State::Colon => Some(self.token(TokKind::Punct(b':'))),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lex_chunks(input: &[u8], split: usize) -> Vec<(TokKind, Vec<u8>, u64, u64)> {
+        let mut lx = Lexer::default();
+        let mut out = Vec::new();
+        let mut buf = Vec::new();
+        for (k, part) in [&input[..split], &input[split..]].into_iter().enumerate() {
+            buf.extend_from_slice(part);
+            let eof = k == 1;
+            while let Some(t) = lx.next(&buf, 0, eof) {
+                out.push((
+                    t.kind,
+                    buf[t.start as usize..t.end as usize].to_vec(),
+                    t.line,
+                    t.col,
+                ));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn tokens_do_not_depend_on_where_the_input_is_split() {
+        let input: &[u8] = b"MoveAbsJ [[-245E-2,.5,5.,+1.5,9E+09,3]],v100; ! c \"x\r\n  s := \"a\"\"b\"; x\xc3\xa9:=9e9";
+        let whole = lex_chunks(input, input.len());
+        for split in 0..input.len() {
+            assert_eq!(lex_chunks(input, split), whole, "split at {split}");
+        }
+        let texts: Vec<&[u8]> = whole.iter().map(|t| t.1.as_slice()).collect();
+        assert!(texts.contains(&b"-".as_slice()));
+        assert!(texts.contains(&b"245E-2".as_slice()));
+        assert!(texts.contains(&b".5".as_slice()));
+        assert!(texts.contains(&b"5.".as_slice()));
+        assert!(texts.contains(&b"9E+09".as_slice()));
+        assert!(texts.contains(&b"\"a\"\"b\"".as_slice()));
+        assert!(!texts.iter().any(|t| t.starts_with(b"c")), "comment leaked");
+        let last = whole.last().unwrap();
+        assert_eq!(last.1, b"9e9");
+        assert_eq!(whole[whole.len() - 2].0, TokKind::Assign);
+        // `x` follows `  s := "a""b"; ` on line 2; the two-byte é counts one column.
+        let x = whole.iter().find(|t| t.1 == b"x").unwrap();
+        assert_eq!((x.2, x.3), (2, 16));
+        let assign = &whole[whole.len() - 2];
+        assert_eq!((assign.2, assign.3), (2, 18));
+    }
+
+    #[test]
+    fn broken_exponent_is_flagged_and_strings_end_at_the_line() {
+        let toks = lex_chunks(b"9E ; \"open\nMoveAbsJ", 3);
+        assert_eq!(toks[0].0, TokKind::Number { ok: false });
+        assert_eq!(toks[2].0, TokKind::Str);
+        assert_eq!(toks[3].1, b"MoveAbsJ");
+        assert_eq!(toks[3].2, 2);
+    }
+}

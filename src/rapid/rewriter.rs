@@ -1,0 +1,657 @@
+//! The streaming rewriter: bytes in, in chunks of any size; final bytes out, with every
+//! statement that holds a joint target held back until its `;` and emitted whole,
+//! compensated. The emission rules are stated in the [module docs](super).
+
+use crate::compensate::Compensator;
+
+use super::error::{RewriteError, RewriteErrorKind};
+use super::finding::{Finding, FindingKind, Policy};
+use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
+use super::jointtarget::Cursor;
+use super::lexer::{Lexer, TokKind, Token};
+use super::names::{Entry, Names, Storage};
+use super::scan::ScannedTarget;
+use super::statement::{finding, plan_declaration, plan_moveabsj, Ctx, Plan, MAX_NAME_BYTES};
+
+/// Default limit on a held statement, bytes.
+pub const DEFAULT_MAX_STATEMENT_BYTES: usize = 64 * 1024;
+
+/// How the rewriter decides and prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RewriteOptions {
+    /// What a target that text cannot reach does: error (`Reject`) or event (`Warn`).
+    pub policy: Policy,
+    /// Decimals of a rewritten joint value (fewer where a single-precision `num` could
+    /// not keep them), 1 to 7.
+    pub decimals: usize,
+    /// Largest statement that may be held back, bytes; longer is an error.
+    pub max_statement_bytes: usize,
+}
+
+impl Default for RewriteOptions {
+    fn default() -> RewriteOptions {
+        RewriteOptions {
+            policy: Policy::Reject,
+            decimals: DEFAULT_DECIMALS,
+            max_statement_bytes: DEFAULT_MAX_STATEMENT_BYTES,
+        }
+    }
+}
+
+/// What the rewriter reports besides its output bytes.
+// The variants' shapes are the API the daemon codes against; events are short-lived.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// A target was compensated.
+    Rewritten(Change),
+    /// A target that text cannot reach (policy `warn`; under `reject` it is an error).
+    Finding(Finding),
+}
+
+/// One compensated target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Change {
+    /// 1-based line of the target's opening `[`.
+    pub line: u64,
+    /// 1-based column (characters) of the target's opening `[`.
+    pub column: u64,
+    /// The declared name (`jHome`, `jPath{3}`), `None` for an inline MoveAbsJ target.
+    pub name: Option<String>,
+    /// The original text of `rax_1..rax_6` (degrees).
+    pub old_rax: [String; 6],
+    /// The text written instead (unchanged where the value moved by less than half a unit
+    /// of the last printed decimal).
+    pub new_rax: [String; 6],
+    /// Predicted distance of the measured point from its nominal position, mm.
+    pub residual_mm: f64,
+    /// Predicted angle between the actual and nominal flange orientation, rad.
+    pub orientation_residual_rad: f64,
+}
+
+/// Longest token in progress that is held back in pass-through text, bytes; a longer one
+/// can be neither a keyword nor a declared name, so it streams.
+const MAX_PENDING_TOKEN_BYTES: u64 = MAX_NAME_BYTES as u64;
+
+/// What the rewriter is doing at the statement level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    /// Pass-through text.
+    Pass,
+    /// `LOCAL`/`TASK`/`CONST`/`VAR`/`PERS` seen: held until the type shows whether this
+    /// declares a `jointtarget`. `storage` tells whether `CONST`/`VAR`/`PERS` was seen.
+    DeclCandidate {
+        /// Whether `CONST`, `VAR` or `PERS` was among the keywords.
+        storage: bool,
+    },
+    /// A `jointtarget` declaration, held to its `;`.
+    Decl,
+    /// A `MoveAbsJ`, held to its `;`.
+    MoveAbsJ,
+    /// A declared jointtarget name in pass-through code: held until the next tokens show
+    /// whether it is assigned (`name :=`, `name.robax.rax_2 :=`, `name{i} :=`).
+    AssignCandidate(AssignStep),
+}
+
+/// Where an assignment candidate is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum AssignStep {
+    /// After the name or a component or an index.
+    AfterName,
+    /// After a `.`.
+    AfterDot,
+    /// Inside `{…}`, at this nesting.
+    InIndex(u32),
+}
+
+/// Counts the lines of the bytes emitted so far.
+#[derive(Clone, Copy, Debug, Default)]
+struct LineCount {
+    /// Newlines emitted.
+    newlines: u64,
+    /// Whether anything was emitted.
+    any: bool,
+    /// Whether the last emitted byte is `\n`.
+    last_nl: bool,
+}
+
+impl LineCount {
+    fn note(&mut self, bytes: &[u8]) {
+        if let Some(&last) = bytes.last() {
+            self.newlines += bytes.iter().filter(|&&b| b == b'\n').count() as u64;
+            self.any = true;
+            self.last_nl = last == b'\n';
+        }
+    }
+
+    fn line(&self) -> u64 {
+        if self.any {
+            self.newlines + 1 - u64::from(self.last_nl)
+        } else {
+            0
+        }
+    }
+}
+
+/// The streaming RAPID rewriter. One per stream; see the [module docs](super) for what it
+/// guarantees.
+#[derive(Debug)]
+pub struct StreamRewriter {
+    /// Policy, decimals and the statement limit.
+    options: RewriteOptions,
+    /// The resumable lexer.
+    lexer: Lexer,
+    /// Bytes received and not yet emitted (plus, transiently, emitted ones before
+    /// compaction); `buf[0]` is at absolute offset `origin`.
+    buf: Vec<u8>,
+    /// Absolute stream offset of `buf[0]`.
+    origin: u64,
+    /// Absolute offset up to which output has been produced.
+    emitted: u64,
+    /// The statement-level state.
+    mode: Mode,
+    /// Where the held region starts (valid while `mode` holds).
+    hold_start: u64,
+    /// Line of the held region's first token.
+    hold_line: u64,
+    /// Column of the held region's first token.
+    hold_col: u64,
+    /// The held statement's tokens (no comments).
+    toks: Vec<Token>,
+    /// The name token of an assignment candidate.
+    assign_name: Option<Token>,
+    /// Bracket nesting of pass-through code (reset at `;`).
+    depth: u32,
+    /// Inside a declaration of another type, up to its `;`: its name is no assignment.
+    other_decl: bool,
+    /// The previous token was `jointtarget` inside parentheses: a parameter name follows.
+    param_type: bool,
+    /// Declared jointtarget names.
+    names: Names,
+    /// Statements completed (`;` outside strings and comments).
+    statements: u64,
+    /// Lines of the emitted bytes.
+    lines: LineCount,
+    /// The error that stopped the rewriter, returned again by every later call.
+    failed: Option<RewriteError>,
+    /// Whether [`StreamRewriter::finish`] has run.
+    finished: bool,
+}
+
+impl StreamRewriter {
+    /// A rewriter at the start of a stream.
+    pub fn new(options: RewriteOptions) -> StreamRewriter {
+        StreamRewriter {
+            options,
+            lexer: Lexer::default(),
+            buf: Vec::new(),
+            origin: 0,
+            emitted: 0,
+            mode: Mode::Pass,
+            hold_start: 0,
+            hold_line: 1,
+            hold_col: 1,
+            toks: Vec::new(),
+            assign_name: None,
+            depth: 0,
+            other_decl: false,
+            param_type: false,
+            names: Names::default(),
+            statements: 0,
+            lines: LineCount::default(),
+            failed: None,
+            finished: false,
+        }
+    }
+
+    /// The options in force.
+    pub fn options(&self) -> &RewriteOptions {
+        &self.options
+    }
+
+    /// Feeds the next chunk (any split, even mid-UTF-8 or mid-number). Appends to `out`
+    /// only bytes that are final; every statement completed inside this call is compensated
+    /// with `comp` (so a reload between calls changes statements atomically).
+    pub fn feed(
+        &mut self,
+        chunk: &[u8],
+        comp: &Compensator,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+    ) -> Result<(), RewriteError> {
+        self.process(chunk, Some(comp), out, events, &mut Vec::new(), false)
+    }
+
+    /// End of input: flushes the remainder; an unterminated statement that holds a
+    /// target is an error (nothing of it is emitted).
+    pub fn finish(
+        &mut self,
+        comp: &Compensator,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+    ) -> Result<(), RewriteError> {
+        self.process(&[], Some(comp), out, events, &mut Vec::new(), true)
+    }
+
+    /// Statements completed so far (each `;` outside strings and comments).
+    pub fn statements(&self) -> u64 {
+        self.statements
+    }
+
+    /// 1-based line of the last byte emitted to `out` (0 before any).
+    pub fn emitted_line(&self) -> u64 {
+        self.lines.line()
+    }
+
+    /// Bytes received but not yet emitted (held or pending), for monitoring.
+    pub fn held_bytes(&self) -> u64 {
+        self.lexer.pos() - self.emitted
+    }
+
+    /// The error that stopped this rewriter, if any.
+    pub fn error(&self) -> Option<&RewriteError> {
+        self.failed.as_ref()
+    }
+
+    /// The one mechanism behind [`feed`](Self::feed), [`finish`](Self::finish) and the
+    /// scan: `comp = None` records targets into `scanned` instead of compensating them.
+    pub(crate) fn process(
+        &mut self,
+        chunk: &[u8],
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+        eof: bool,
+    ) -> Result<(), RewriteError> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        if self.finished {
+            if chunk.is_empty() && eof {
+                return Ok(());
+            }
+            return Err(RewriteError {
+                line: self.lexer.line(),
+                column: self.lexer.col(),
+                kind: RewriteErrorKind::AfterFinish,
+            });
+        }
+        if let Err(e) = self.check_options() {
+            return self.fail(e, out);
+        }
+        self.buf.extend_from_slice(chunk);
+        while let Some(t) = self.lexer.next(&self.buf, self.origin, eof) {
+            if let Err(e) = self.on_token(t, comp, out, events, scanned) {
+                return self.fail(e, out);
+            }
+        }
+        if self.holding() && self.lexer.pos() - self.hold_start > self.limit() {
+            let e = self.too_long();
+            return self.fail(e, out);
+        }
+        if eof {
+            match self.mode {
+                Mode::Decl | Mode::MoveAbsJ => {
+                    let e = RewriteError {
+                        line: self.hold_line,
+                        column: self.hold_col,
+                        kind: RewriteErrorKind::Unterminated,
+                    };
+                    return self.fail(e, out);
+                }
+                Mode::DeclCandidate { .. } | Mode::AssignCandidate(_) => self.release(),
+                Mode::Pass => {}
+            }
+            self.finished = true;
+        }
+        let limit = self.emit_limit();
+        self.emit_upto(limit, out);
+        self.compact();
+        Ok(())
+    }
+
+    fn check_options(&self) -> Result<(), RewriteError> {
+        let o = &self.options;
+        let bad = |m: String| RewriteError {
+            line: 1,
+            column: 1,
+            kind: RewriteErrorKind::InvalidOptions(m),
+        };
+        if !(MIN_DECIMALS..=MAX_DECIMALS).contains(&o.decimals) {
+            return Err(bad(format!(
+                "decimals must be {MIN_DECIMALS} to {MAX_DECIMALS}, got {}",
+                o.decimals
+            )));
+        }
+        if o.max_statement_bytes == 0 {
+            return Err(bad("max_statement_bytes must be positive".to_string()));
+        }
+        Ok(())
+    }
+
+    fn limit(&self) -> u64 {
+        self.options.max_statement_bytes as u64
+    }
+
+    fn too_long(&self) -> RewriteError {
+        RewriteError {
+            line: self.hold_line,
+            column: self.hold_col,
+            kind: RewriteErrorKind::StatementTooLong {
+                limit_bytes: self.options.max_statement_bytes,
+            },
+        }
+    }
+
+    /// Records the error, emits the final bytes before the failing statement, and stops.
+    fn fail(&mut self, e: RewriteError, out: &mut Vec<u8>) -> Result<(), RewriteError> {
+        if self.holding() {
+            self.emit_upto(self.hold_start, out);
+        }
+        self.failed = Some(e.clone());
+        Err(e)
+    }
+
+    fn holding(&self) -> bool {
+        self.mode != Mode::Pass
+    }
+
+    /// Up to where the received bytes are final.
+    fn emit_limit(&self) -> u64 {
+        if self.holding() {
+            return self.hold_start;
+        }
+        match self.lexer.pending_start() {
+            Some(s) if self.lexer.pos() - s <= MAX_PENDING_TOKEN_BYTES => s.max(self.emitted),
+            _ => self.lexer.pos(),
+        }
+    }
+
+    fn emit_upto(&mut self, limit: u64, out: &mut Vec<u8>) {
+        if limit <= self.emitted {
+            return;
+        }
+        let a = (self.emitted - self.origin) as usize;
+        let b = (limit - self.origin) as usize;
+        let bytes = &self.buf[a..b];
+        self.lines.note(bytes);
+        out.extend_from_slice(bytes);
+        self.emitted = limit;
+    }
+
+    /// Drops emitted bytes from the buffer (amortised: only when they are a large part).
+    fn compact(&mut self) {
+        let k = (self.emitted - self.origin) as usize;
+        if k > 0 && (k >= self.buf.len() / 2 || self.buf.len() - k < 4096) {
+            self.buf.drain(..k);
+            self.origin = self.emitted;
+        }
+    }
+
+    fn hold(&mut self, mode: Mode, t: &Token) {
+        self.mode = mode;
+        self.hold_start = t.start;
+        self.hold_line = t.line;
+        self.hold_col = t.col;
+        self.toks.clear();
+        self.toks.push(*t);
+    }
+
+    fn release(&mut self) {
+        self.mode = Mode::Pass;
+        self.toks.clear();
+        self.assign_name = None;
+    }
+
+    fn text(&self, t: &Token) -> &[u8] {
+        tok_text(&self.buf, self.origin, t)
+    }
+
+    fn on_token(
+        &mut self,
+        t: Token,
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> Result<(), RewriteError> {
+        if self.holding() && t.end - self.hold_start > self.limit() {
+            return Err(self.too_long());
+        }
+        match self.mode {
+            Mode::Pass => self.pass_token(t),
+            Mode::DeclCandidate { storage } => {
+                if t.kind == TokKind::Ident {
+                    let w = self.text(&t);
+                    if is_storage(w) {
+                        let storage = storage
+                            || !w.eq_ignore_ascii_case(b"local")
+                                && !w.eq_ignore_ascii_case(b"task");
+                        self.mode = Mode::DeclCandidate { storage };
+                        self.toks.push(t);
+                        return Ok(());
+                    }
+                    if storage && w.eq_ignore_ascii_case(b"jointtarget") {
+                        self.mode = Mode::Decl;
+                        self.toks.push(t);
+                        return Ok(());
+                    }
+                }
+                // Not a jointtarget declaration: the held keywords are final after all.
+                self.release();
+                self.other_decl = storage;
+                self.pass_token(t)
+            }
+            Mode::Decl | Mode::MoveAbsJ => {
+                self.toks.push(t);
+                if t.is(b';') {
+                    self.statements += 1;
+                    self.complete(comp, out, events, scanned)?;
+                    self.release();
+                    self.depth = 0;
+                    self.other_decl = false;
+                    self.param_type = false;
+                }
+                Ok(())
+            }
+            Mode::AssignCandidate(step) => {
+                let next = match (step, t.kind) {
+                    (AssignStep::AfterName, TokKind::Assign) => {
+                        self.assignment(events)?;
+                        self.release();
+                        return Ok(());
+                    }
+                    (AssignStep::AfterName, TokKind::Punct(b'.')) => Some(AssignStep::AfterDot),
+                    (AssignStep::AfterName, TokKind::Punct(b'{')) => Some(AssignStep::InIndex(1)),
+                    (AssignStep::AfterDot, TokKind::Ident) => Some(AssignStep::AfterName),
+                    (AssignStep::InIndex(_), TokKind::Punct(b';')) => None,
+                    (AssignStep::InIndex(n), TokKind::Punct(b'{')) => {
+                        Some(AssignStep::InIndex(n + 1))
+                    }
+                    (AssignStep::InIndex(1), TokKind::Punct(b'}')) => Some(AssignStep::AfterName),
+                    (AssignStep::InIndex(n), TokKind::Punct(b'}')) => {
+                        Some(AssignStep::InIndex(n - 1))
+                    }
+                    (AssignStep::InIndex(n), _) => Some(AssignStep::InIndex(n)),
+                    _ => None,
+                };
+                match next {
+                    Some(s) => {
+                        self.mode = Mode::AssignCandidate(s);
+                        self.toks.push(t);
+                        Ok(())
+                    }
+                    None => {
+                        self.release();
+                        self.pass_token(t)
+                    }
+                }
+            }
+        }
+    }
+
+    /// A token of pass-through code: tracks nesting, scopes and parameters, and starts a
+    /// hold where a target or an assignment may begin.
+    fn pass_token(&mut self, t: Token) -> Result<(), RewriteError> {
+        let param_type = std::mem::take(&mut self.param_type);
+        match t.kind {
+            TokKind::Punct(b';') => {
+                self.statements += 1;
+                self.depth = 0;
+                self.other_decl = false;
+            }
+            TokKind::Punct(b'(' | b'[' | b'{') => self.depth += 1,
+            TokKind::Punct(b')' | b']' | b'}') => self.depth = self.depth.saturating_sub(1),
+            TokKind::Ident if t.end - t.start <= MAX_NAME_BYTES as u64 => {
+                let w = self.text(&t);
+                if self.depth > 0 {
+                    if param_type {
+                        let entry = Entry {
+                            display: String::from_utf8_lossy(w).into_owned(),
+                            storage: Storage::Param,
+                            literal: false,
+                            dims: 0,
+                            module_local: false,
+                            decl_line: t.line,
+                            assigned_line: None,
+                            used_line: None,
+                        };
+                        let key = w.to_vec();
+                        self.names.declare(&key, entry);
+                    } else if w.eq_ignore_ascii_case(b"jointtarget") {
+                        self.param_type = true;
+                    }
+                    return Ok(());
+                }
+                if w.eq_ignore_ascii_case(b"moveabsj") {
+                    self.hold(Mode::MoveAbsJ, &t);
+                } else if is_storage(w) {
+                    let storage =
+                        !w.eq_ignore_ascii_case(b"local") && !w.eq_ignore_ascii_case(b"task");
+                    self.hold(Mode::DeclCandidate { storage }, &t);
+                } else if w.eq_ignore_ascii_case(b"proc")
+                    || w.eq_ignore_ascii_case(b"func")
+                    || w.eq_ignore_ascii_case(b"trap")
+                {
+                    self.names.enter_routine();
+                } else if w.eq_ignore_ascii_case(b"endproc")
+                    || w.eq_ignore_ascii_case(b"endfunc")
+                    || w.eq_ignore_ascii_case(b"endtrap")
+                {
+                    self.names.leave_routine();
+                } else if w.eq_ignore_ascii_case(b"endmodule") {
+                    self.names.end_module();
+                } else if !self.other_decl
+                    && !self.names.is_empty()
+                    && self
+                        .names
+                        .get_mut(tok_text(&self.buf, self.origin, &t))
+                        .is_some()
+                {
+                    {
+                        self.hold(Mode::AssignCandidate(AssignStep::AfterName), &t);
+                        self.assign_name = Some(t);
+                    }
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// `name … :=` outside a declaration: the name's value changes at run time.
+    fn assignment(&mut self, events: &mut Vec<Event>) -> Result<(), RewriteError> {
+        let Some(at) = self.assign_name else {
+            return Ok(());
+        };
+        let Some(e) = self.names.get_mut(tok_text(&self.buf, self.origin, &at)) else {
+            return Ok(());
+        };
+        if e.storage == Storage::Param {
+            return Ok(());
+        }
+        e.assigned_line.get_or_insert(at.line);
+        let Some(used) = e.used_line else {
+            return Ok(());
+        };
+        let message = format!(
+            "`{}` is assigned at run time here, after the MoveAbsJ on line {used} used its declared value: that move may run with an uncompensated target",
+            e.display
+        );
+        finding(
+            self.options.policy,
+            FindingKind::RuntimeRecord,
+            &at,
+            message,
+            events,
+        )
+    }
+
+    /// The held statement's `;` has arrived: plan it, and emit it whole if it succeeds.
+    fn complete(
+        &mut self,
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> Result<(), RewriteError> {
+        let toks = std::mem::take(&mut self.toks);
+        let mut plan = Plan::default();
+        let result = {
+            let mut cur = Cursor {
+                toks: &toks,
+                i: 0,
+                text: &self.buf,
+                origin: self.origin,
+            };
+            let mut ctx = Ctx {
+                names: &mut self.names,
+                options: &self.options,
+                comp,
+            };
+            match self.mode {
+                Mode::MoveAbsJ => plan_moveabsj(&mut cur, &mut ctx, &mut plan),
+                _ => plan_declaration(&mut cur, &mut ctx, &mut plan),
+            }
+        };
+        let end = toks.last().map(|t| t.end).unwrap_or(self.hold_start);
+        self.toks = toks;
+        result?;
+        self.emit_upto(self.hold_start, out);
+        let mut pos = self.hold_start;
+        for (s, e, text) in &plan.replacements {
+            let a = (pos - self.origin) as usize;
+            let b = (*s - self.origin) as usize;
+            let piece = &self.buf[a..b];
+            self.lines.note(piece);
+            out.extend_from_slice(piece);
+            out.extend_from_slice(text.as_bytes());
+            self.lines.note(text.as_bytes());
+            pos = *e;
+        }
+        let a = (pos - self.origin) as usize;
+        let b = (end - self.origin) as usize;
+        let piece = &self.buf[a..b];
+        self.lines.note(piece);
+        out.extend_from_slice(piece);
+        self.emitted = end;
+        events.extend(plan.events);
+        scanned.extend(plan.scanned);
+        Ok(())
+    }
+}
+
+/// The bytes of `t` in `buf` (whose first byte is at absolute offset `origin`).
+fn tok_text<'a>(buf: &'a [u8], origin: u64, t: &Token) -> &'a [u8] {
+    let a = (t.start.saturating_sub(origin)) as usize;
+    let b = (t.end.saturating_sub(origin)) as usize;
+    buf.get(a..b).unwrap_or(&[])
+}
+
+/// `LOCAL`, `TASK`, `CONST`, `VAR` or `PERS`.
+fn is_storage(w: &[u8]) -> bool {
+    ["local", "task", "const", "var", "pers"]
+        .iter()
+        .any(|k| w.eq_ignore_ascii_case(k.as_bytes()))
+}

@@ -1,0 +1,108 @@
+//! Whole-buffer entries on top of [`StreamRewriter`] (one mechanism, not two):
+//! [`rewrite_all`] for `abscomp rewrite` and tests, and [`scan_targets`], which lists the
+//! targets a rewrite would compensate, with their values and number spans.
+
+use crate::compensate::Compensator;
+
+use super::error::RewriteError;
+use super::finding::{Finding, Policy};
+use super::rewriter::{Event, RewriteOptions, StreamRewriter};
+
+/// The result of [`rewrite_all`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RewriteOutput {
+    /// The rewritten program.
+    pub output: Vec<u8>,
+    /// Every change and finding, in input order.
+    pub events: Vec<Event>,
+    /// Statements seen (each `;` outside strings and comments).
+    pub statements: u64,
+    /// Targets compensated.
+    pub rewritten: u64,
+    /// Findings reported (policy `warn`).
+    pub findings: u64,
+}
+
+/// Rewrites a whole program held in memory. On error nothing is returned but the error.
+pub fn rewrite_all(
+    input: &[u8],
+    comp: &Compensator,
+    options: RewriteOptions,
+) -> Result<RewriteOutput, RewriteError> {
+    let mut rw = StreamRewriter::new(options);
+    let mut output = Vec::with_capacity(input.len() + input.len() / 16);
+    let mut events = Vec::new();
+    rw.feed(input, comp, &mut output, &mut events)?;
+    rw.finish(comp, &mut output, &mut events)?;
+    let rewritten = events
+        .iter()
+        .filter(|e| matches!(e, Event::Rewritten(_)))
+        .count() as u64;
+    let findings = events.len() as u64 - rewritten;
+    Ok(RewriteOutput {
+        output,
+        events,
+        statements: rw.statements(),
+        rewritten,
+        findings,
+    })
+}
+
+/// One target that a rewrite would compensate, as the text has it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScannedTarget {
+    /// 1-based line of its opening `[`.
+    pub line: u64,
+    /// 1-based column (characters) of its opening `[`.
+    pub column: u64,
+    /// The declared name (`jHome`, `jPath{3}`); `None` for an inline MoveAbsJ target.
+    pub name: Option<String>,
+    /// Whether it is a declaration's value (else an inline MoveAbsJ target).
+    pub declaration: bool,
+    /// The text of `rax_1..rax_6`, sign included.
+    pub rax_text: [String; 6],
+    /// Their values, degrees.
+    pub rax_deg: [f64; 6],
+    /// Their byte spans in the input, `[start, end)`.
+    pub rax_spans: [(u64, u64); 6],
+    /// The text of `eax_a..eax_f`.
+    pub eax_text: [String; 6],
+}
+
+/// The result of [`scan_targets`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scan {
+    /// The targets, in input order.
+    pub targets: Vec<ScannedTarget>,
+    /// Targets that text cannot reach (reported as under policy `warn`).
+    pub findings: Vec<Finding>,
+    /// Statements seen.
+    pub statements: u64,
+}
+
+/// Lists the targets of a program without compensating anything (findings are listed, not
+/// errors). Malformed targets are still errors.
+pub fn scan_targets(input: &[u8]) -> Result<Scan, RewriteError> {
+    let mut rw = StreamRewriter::new(RewriteOptions {
+        policy: Policy::Warn,
+        max_statement_bytes: input.len().max(1),
+        ..RewriteOptions::default()
+    });
+    let mut out = Vec::new();
+    let mut events = Vec::new();
+    let mut targets = Vec::new();
+    rw.process(input, None, &mut out, &mut events, &mut targets, false)?;
+    rw.process(&[], None, &mut out, &mut events, &mut targets, true)?;
+    let findings = events
+        .into_iter()
+        .filter_map(|e| match e {
+            Event::Finding(f) => Some(f),
+            Event::Rewritten(_) => None,
+        })
+        .collect();
+    Ok(Scan {
+        targets,
+        findings,
+        statements: rw.statements(),
+    })
+}

@@ -1,0 +1,481 @@
+//! Reading a held statement once its `;` has arrived: a `MoveAbsJ` (which target is its
+//! first argument, and can text reach it?) or a `jointtarget` declaration (its name, array
+//! sizes and literal value). The result is a [`Plan`]: the number spans to replace and the
+//! events to report, applied only if the whole statement succeeds.
+
+use crate::compensate::Compensator;
+
+use super::error::{RewriteError, RewriteErrorKind};
+use super::finding::{Finding, FindingKind, Policy};
+use super::format::{format_deg, keep_tolerance_deg};
+use super::jointtarget::{parse_literal, parse_value, Cursor, JointLiteral, ParseFail};
+use super::lexer::{TokKind, Token};
+use super::names::{Entry, Names, Storage};
+use super::rewriter::{Change, Event, RewriteOptions};
+use super::scan::ScannedTarget;
+
+/// Longest name accepted in a declaration, bytes (RAPID allows 32).
+pub(crate) const MAX_NAME_BYTES: usize = 256;
+
+/// What a completed statement will do, if nothing in it fails.
+#[derive(Debug, Default)]
+pub(crate) struct Plan {
+    /// Byte spans (absolute offsets) to replace, in order, with their new text.
+    pub replacements: Vec<(u64, u64, String)>,
+    /// Events to report, in order.
+    pub events: Vec<Event>,
+    /// Targets seen (scan-only mode).
+    pub scanned: Vec<ScannedTarget>,
+}
+
+/// Everything a statement needs besides its tokens.
+pub(crate) struct Ctx<'a> {
+    /// The declared names.
+    pub names: &'a mut Names,
+    /// Policy and formatting.
+    pub options: &'a RewriteOptions,
+    /// The compensator, or `None` to only scan.
+    pub comp: Option<&'a Compensator>,
+}
+
+fn malformed(f: ParseFail, at: &Token) -> RewriteError {
+    let (line, column) = if f.line == 0 {
+        (at.line, at.col)
+    } else {
+        (f.line, f.col)
+    };
+    RewriteError {
+        line,
+        column,
+        kind: RewriteErrorKind::Malformed(f.message),
+    }
+}
+
+fn malformed_at(t: &Token, message: String) -> RewriteError {
+    RewriteError {
+        line: t.line,
+        column: t.col,
+        kind: RewriteErrorKind::Malformed(message),
+    }
+}
+
+/// A finding under the policy: an error under `reject`, an event under `warn`.
+pub(crate) fn finding(
+    policy: Policy,
+    kind: FindingKind,
+    at: &Token,
+    message: String,
+    events: &mut Vec<Event>,
+) -> Result<(), RewriteError> {
+    match policy {
+        Policy::Reject => Err(RewriteError {
+            line: at.line,
+            column: at.col,
+            kind: RewriteErrorKind::Finding(kind, message),
+        }),
+        Policy::Warn => {
+            events.push(Event::Finding(Finding {
+                line: at.line,
+                column: at.col,
+                kind,
+                message,
+            }));
+            Ok(())
+        }
+    }
+}
+
+fn word(cur: &Cursor<'_>, t: &Token) -> String {
+    String::from_utf8_lossy(cur.text_of(t)).into_owned()
+}
+
+fn is_word(cur: &Cursor<'_>, t: Option<&Token>, w: &str) -> bool {
+    t.is_some_and(|t| t.kind == TokKind::Ident && cur.text_of(t).eq_ignore_ascii_case(w.as_bytes()))
+}
+
+/// Compensates one literal (or records it, when scanning) into `plan`.
+fn compensate_literal(
+    cur: &Cursor<'_>,
+    lit: &JointLiteral,
+    name: Option<String>,
+    declaration: bool,
+    ctx: &Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let q_deg = lit.rax.map(|n| n.value);
+    let text = |s: u64, e: u64| {
+        let a = (s - cur.origin) as usize;
+        let b = (e - cur.origin) as usize;
+        String::from_utf8_lossy(cur.text.get(a..b).unwrap_or(&[])).into_owned()
+    };
+    let old_rax: [String; 6] = std::array::from_fn(|k| text(lit.rax[k].start, lit.rax[k].end));
+    let Some(comp) = ctx.comp else {
+        plan.scanned.push(ScannedTarget {
+            line: lit.line,
+            column: lit.col,
+            name,
+            declaration,
+            rax_text: old_rax,
+            rax_deg: q_deg,
+            rax_spans: lit.rax.map(|n| (n.start, n.end)),
+            eax_text: std::array::from_fn(|k| text(lit.eax[k].start, lit.eax[k].end)),
+        });
+        return Ok(());
+    };
+    let c = comp.compensate(&q_deg).map_err(|r| RewriteError {
+        line: lit.line,
+        column: lit.col,
+        kind: RewriteErrorKind::Refused(r),
+    })?;
+    let decimals = ctx.options.decimals;
+    let mut new_rax = old_rax.clone();
+    for k in 0..6 {
+        let v = c.q_deg[k];
+        if (v - q_deg[k]).abs() < keep_tolerance_deg(v, decimals) {
+            continue; // the original text is as close to `v` as any print would be
+        }
+        let printed = format_deg(v, decimals);
+        if printed != old_rax[k] {
+            plan.replacements
+                .push((lit.rax[k].start, lit.rax[k].end, printed.clone()));
+            new_rax[k] = printed;
+        }
+    }
+    plan.events.push(Event::Rewritten(Change {
+        line: lit.line,
+        column: lit.col,
+        name,
+        old_rax,
+        new_rax,
+        residual_mm: c.residual_mm,
+        orientation_residual_rad: c.orientation_residual_rad,
+    }));
+    Ok(())
+}
+
+/// A `MoveAbsJ … ;` statement (tokens from the keyword through the `;`).
+pub(crate) fn plan_moveabsj(
+    cur: &mut Cursor<'_>,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let toks = cur.toks;
+    let Some(kw) = cur.bump().copied() else {
+        return Ok(());
+    };
+    // Leading switches (`\Conc`), each with an optional comma after it.
+    while cur.peek().is_some_and(|t| t.is(b'\\')) {
+        cur.bump();
+        match cur.peek() {
+            Some(t) if t.kind == TokKind::Ident => {
+                cur.bump();
+            }
+            _ => return Err(malformed(cur.fail("a switch name after `\\`"), &kw)),
+        }
+        if cur.peek().is_some_and(|t| t.is(b',')) {
+            cur.bump();
+        }
+    }
+    // The first argument runs to the first `,`, `\` or `;` outside brackets.
+    let start = cur.i;
+    let mut depth = 0u32;
+    let mut end = start;
+    while let Some(t) = toks.get(end) {
+        match t.kind {
+            TokKind::Punct(b'[' | b'(' | b'{') => depth += 1,
+            TokKind::Punct(b']' | b')' | b'}') => depth = depth.saturating_sub(1),
+            TokKind::Punct(b',' | b'\\' | b';') if depth == 0 => break,
+            _ => {}
+        }
+        end += 1;
+    }
+    let arg = &toks[start..end];
+    let Some(first) = arg.first().copied() else {
+        return Err(malformed_at(
+            &kw,
+            "MoveAbsJ has no target as its first argument".to_string(),
+        ));
+    };
+    let policy = ctx.options.policy;
+    match first.kind {
+        TokKind::Punct(b'[') => {
+            let mut sub = Cursor {
+                toks: arg,
+                i: 0,
+                text: cur.text,
+                origin: cur.origin,
+            };
+            let lit = parse_literal(&mut sub).map_err(|f| malformed(f, &first))?;
+            if let Some(extra) = sub.peek() {
+                return Err(malformed_at(
+                    extra,
+                    format!(
+                        "{} after the jointtarget of MoveAbsJ",
+                        sub.describe(Some(extra))
+                    ),
+                ));
+            }
+            compensate_literal(cur, &lit, None, false, ctx, plan)
+        }
+        TokKind::Ident => {
+            let name = word(cur, &first);
+            match arg.get(1).map(|t| t.kind) {
+                None => named_target(cur, &first, &name, ctx, plan),
+                Some(TokKind::Punct(b'{')) => array_element(&first, &name, ctx, plan),
+                Some(TokKind::Punct(b'(')) => finding(
+                    policy,
+                    FindingKind::FunctionResult,
+                    &first,
+                    format!("the target of MoveAbsJ is the result of the function `{name}`, computed at run time"),
+                    &mut plan.events,
+                ),
+                Some(TokKind::Punct(b'.')) => finding(
+                    policy,
+                    FindingKind::RuntimeRecord,
+                    &first,
+                    format!("the target of MoveAbsJ is a component of the record `{name}`, set at run time"),
+                    &mut plan.events,
+                ),
+                _ => Err(malformed_at(
+                    &first,
+                    format!(
+                        "cannot read the target of MoveAbsJ at {}",
+                        cur.describe(arg.get(1))
+                    ),
+                )),
+            }
+        }
+        _ => Err(malformed_at(
+            &first,
+            format!(
+                "the target of MoveAbsJ is {}, not a jointtarget literal or name",
+                cur.describe(Some(&first))
+            ),
+        )),
+    }
+}
+
+/// `MoveAbsJ name, …`: passes if `name` was declared with a literal (already compensated).
+fn named_target(
+    _cur: &Cursor<'_>,
+    at: &Token,
+    name: &str,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let policy = ctx.options.policy;
+    let (kind, message) = match ctx.names.get_mut(name.as_bytes()) {
+        None => (
+            FindingKind::UndeclaredName,
+            format!("`{name}` has no jointtarget declaration earlier in the stream, so its value cannot be compensated"),
+        ),
+        Some(e) if e.storage == Storage::Param => (
+            FindingKind::UndeclaredName,
+            format!("`{name}` is a routine parameter: its value comes from the caller"),
+        ),
+        Some(e) if e.dims > 0 => (
+            FindingKind::ArrayElement,
+            format!("`{name}` is an array (declared on line {}), not one jointtarget", e.decl_line),
+        ),
+        Some(e) if e.assigned_line.is_some() => (
+            FindingKind::RuntimeRecord,
+            format!(
+                "`{name}` is assigned at run time (line {}), so its declared value is not what moves",
+                e.assigned_line.unwrap_or(0)
+            ),
+        ),
+        Some(e) if !e.literal && e.storage == Storage::Pers => (
+            FindingKind::Pers,
+            format!("`{name}` is a PERS declared without a value here (line {}): its value lives on the controller", e.decl_line),
+        ),
+        Some(e) if !e.literal => (
+            FindingKind::RuntimeRecord,
+            format!("`{name}` is declared without a literal value (line {}): it is built at run time", e.decl_line),
+        ),
+        Some(e) => {
+            e.used_line.get_or_insert(at.line);
+            return Ok(());
+        }
+    };
+    finding(policy, kind, at, message, &mut plan.events)
+}
+
+/// `MoveAbsJ name{…}, …`: passes if `name` is an array declared with a literal value and
+/// not changed since.
+fn array_element(
+    at: &Token,
+    name: &str,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let policy = ctx.options.policy;
+    let message = match ctx.names.get_mut(name.as_bytes()) {
+        None => format!("`{name}{{…}}` is an element of an array with no jointtarget declaration earlier in the stream"),
+        Some(e) if e.storage == Storage::Param => {
+            format!("`{name}{{…}}` is an element of a routine parameter: its value comes from the caller")
+        }
+        Some(e) if e.dims == 0 => format!("`{name}` is not declared as an array (line {})", e.decl_line),
+        Some(e) if e.assigned_line.is_some() => format!(
+            "elements of `{name}` are assigned at run time (line {})",
+            e.assigned_line.unwrap_or(0)
+        ),
+        Some(e) if !e.literal => format!(
+            "`{name}` is declared without a literal value (line {}): its elements are filled at run time",
+            e.decl_line
+        ),
+        Some(e) => {
+            e.used_line.get_or_insert(at.line);
+            return Ok(());
+        }
+    };
+    finding(
+        policy,
+        FindingKind::ArrayElement,
+        at,
+        message,
+        &mut plan.events,
+    )
+}
+
+/// `[LOCAL|TASK] CONST|VAR|PERS jointtarget name[{n,…}] [:= value];`.
+pub(crate) fn plan_declaration(
+    cur: &mut Cursor<'_>,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let Some(first) = cur.peek().copied() else {
+        return Ok(());
+    };
+    let mut storage = Storage::Var;
+    let mut local = false;
+    while let Some(t) = cur.peek() {
+        if is_word(cur, Some(t), "local") {
+            local = true;
+        } else if is_word(cur, Some(t), "const") {
+            storage = Storage::Const;
+        } else if is_word(cur, Some(t), "var") {
+            storage = Storage::Var;
+        } else if is_word(cur, Some(t), "pers") {
+            storage = Storage::Pers;
+        } else if !is_word(cur, Some(t), "task") {
+            break;
+        }
+        cur.bump();
+    }
+    if !is_word(cur, cur.peek(), "jointtarget") {
+        return Err(malformed(cur.fail("`jointtarget`"), &first));
+    }
+    cur.bump();
+    let name_tok = match cur.peek() {
+        Some(t) if t.kind == TokKind::Ident => *t,
+        _ => return Err(malformed(cur.fail("the name being declared"), &first)),
+    };
+    cur.bump();
+    let name = word(cur, &name_tok);
+    if name.len() > MAX_NAME_BYTES {
+        return Err(malformed_at(
+            &name_tok,
+            format!("a declared name longer than {MAX_NAME_BYTES} bytes"),
+        ));
+    }
+    let mut sizes: Vec<Option<usize>> = Vec::new();
+    if cur.peek().is_some_and(|t| t.is(b'{')) {
+        cur.bump();
+        loop {
+            let dim_start = cur.i;
+            let mut depth = 0u32;
+            while let Some(t) = cur.peek() {
+                match t.kind {
+                    TokKind::Punct(b'(' | b'[' | b'{') => depth += 1,
+                    TokKind::Punct(b')' | b']') => depth = depth.saturating_sub(1),
+                    TokKind::Punct(b'}') if depth > 0 => depth -= 1,
+                    TokKind::Punct(b',' | b'}') if depth == 0 => break,
+                    TokKind::Punct(b';') => break,
+                    _ => {}
+                }
+                cur.bump();
+            }
+            let dim = &cur.toks[dim_start..cur.i];
+            let size = match dim {
+                [t] if t.kind == (TokKind::Number { ok: true }) => {
+                    std::str::from_utf8(cur.text_of(t))
+                        .ok()
+                        .and_then(|s| s.parse().ok())
+                }
+                _ => None,
+            };
+            sizes.push(size);
+            match cur.bump() {
+                Some(t) if t.is(b',') => continue,
+                Some(t) if t.is(b'}') => break,
+                _ => return Err(malformed(cur.fail("`}` closing the array size"), &first)),
+            }
+        }
+    }
+    let display = |path: &[usize]| {
+        if path.is_empty() {
+            name.clone()
+        } else {
+            let idx: Vec<String> = path.iter().map(|i| i.to_string()).collect();
+            format!("{name}{{{}}}", idx.join(","))
+        }
+    };
+    let mut literal = false;
+    match cur.peek() {
+        Some(t) if t.is(b';') => {}
+        Some(t) if t.kind == TokKind::Assign => {
+            cur.bump();
+            if cur.peek().is_some_and(|t| t.is(b'[')) {
+                let mut lits: Vec<(JointLiteral, String)> = Vec::new();
+                parse_value(cur, &sizes, &mut Vec::new(), &mut |lit, path| {
+                    lits.push((lit, display(path)));
+                })
+                .map_err(|f| malformed(f, &first))?;
+                match cur.peek() {
+                    Some(t) if t.is(b';') => {}
+                    other => {
+                        let at = other.copied().unwrap_or(first);
+                        return Err(malformed_at(
+                            &at,
+                            format!("{} after the value of `{name}`", cur.describe(other)),
+                        ));
+                    }
+                }
+                if storage == Storage::Pers {
+                    finding(
+                        ctx.options.policy,
+                        FindingKind::Pers,
+                        &first,
+                        format!("`{name}` is a PERS: the controller keeps a persistent's value, so this rewritten initial value is used only if `{name}` does not already exist in the task"),
+                        &mut plan.events,
+                    )?;
+                }
+                for (lit, shown) in lits {
+                    compensate_literal(cur, &lit, Some(shown), true, ctx, plan)?;
+                }
+                literal = true;
+            }
+            // Any other value (`CJointT()`, another name) is computed: no literal to rewrite.
+        }
+        _ => {
+            return Err(malformed(
+                cur.fail("`:=` or `;` after the declared name"),
+                &first,
+            ))
+        }
+    }
+    ctx.names.declare(
+        name.as_bytes(),
+        Entry {
+            display: name.clone(),
+            storage,
+            literal,
+            dims: sizes.len(),
+            module_local: local && !ctx.names.in_routine(),
+            decl_line: first.line,
+            assigned_line: None,
+            used_line: None,
+        },
+    );
+    Ok(())
+}
