@@ -10,11 +10,14 @@
 //! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
 //!   checks and typed refusals.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
+//! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
+//!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
 //! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
 
 pub mod compensate;
 pub mod config;
+pub mod identify;
 pub mod kinematics;
 pub mod sim;
