@@ -6,8 +6,35 @@
 //!   bad rows with their line numbers.
 //! - [`model`]: the unknowns (29 errors, tool, anchor, length offset), predictions,
 //!   residuals, the Jacobian and the column scales.
+//! - [`identifiability`]: SVD of the scaled Jacobian: rank, condition number, O1, O4, and
+//!   the names of what the data cannot separate (`a_{-1}+a_0`, …).
+//! - [`solver`]: Levenberg–Marquardt in the identifiable subspace, with the minimum-norm
+//!   deviation from the prior for the rest.
+//! - [`uncertainty`]: noise estimate, standard deviations, correlated pairs.
+//! - [`outliers`]: the robust (MAD) outlier rule.
+//! - [`pipeline`]: [`identify`], everything above in order, and the parameter file it makes.
+//! - [`validate`]: errors on a second measurement set before and after compensation.
+//! - [`plan`]: which poses to measure (greedy exchange maximising O1 or O4).
+//! - [`simulate`]: synthetic measurements from a true model.
+//! - [`report`]: the text report and the SVG plot.
+//! - [`output`]: writing the parameter file atomically; the RFC 3339 date.
+//! - [`error`]: why an identification is refused.
 
+pub mod error;
+pub mod identifiability;
 pub mod measurements;
 pub mod model;
+pub mod outliers;
+pub mod output;
+pub mod pipeline;
+pub mod plan;
+pub mod report;
+pub mod simulate;
+pub mod solver;
+pub mod uncertainty;
+pub mod validate;
 
+pub use error::IdentifyError;
 pub use measurements::{Kind, Measurement, MeasurementError, MeasurementSet, Observed};
+pub use pipeline::{identify, Identified, IdentifyOptions, Provenance};
+pub use validate::{validate, ErrorStats, Validation};

@@ -1,0 +1,101 @@
+//! Why an identification was refused. Every variant carries what the engineer needs to
+//! act on it: counts, names, line numbers, sizes.
+
+use super::identifiability::AnalysisError;
+use super::measurements::MeasurementError;
+use super::solver::SolveError;
+
+/// Why no parameter file can be made from the data.
+#[derive(Debug, thiserror::Error)]
+pub enum IdentifyError {
+    /// The measurement file was refused.
+    #[error(transparent)]
+    Measurements(#[from] MeasurementError),
+    /// Fewer rows than the combinations a full data set identifies, plus a margin.
+    #[error("too few poses: {poses} poses give {rows} residual rows, but the model has {structural_rank} identifiable combinations and needs at least {needed} rows ({min_poses} poses)")]
+    TooFewPoses {
+        /// Poses given.
+        poses: usize,
+        /// Residual rows they give.
+        rows: usize,
+        /// Identifiable combinations of a well-spread data set.
+        structural_rank: usize,
+        /// Rows needed.
+        needed: usize,
+        /// Poses needed.
+        min_poses: usize,
+    },
+    /// The poses do not see every direction a well-spread set sees.
+    #[error("the poses cannot support identification: they determine only {rank} of the {structural_rank} combinations a well-spread set determines (poses too similar, or a joint hardly moves); unseen: {unseen}")]
+    PoorData {
+        /// Rank of this data set.
+        rank: usize,
+        /// Rank of a well-spread set.
+        structural_rank: usize,
+        /// The directions this data set misses beyond the model's own redundancies.
+        unseen: String,
+    },
+    /// The identifiability analysis failed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// The least-squares solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// Rows were flagged as outliers and the policy is to refuse.
+    #[error("{} row(s) flagged as outliers (residual beyond {threshold_mm:.4} mm, {k} robust σ): {}; check them or rerun with --outliers refit", rows.len(), list_rows(rows))]
+    Outliers {
+        /// The threshold, mm.
+        threshold_mm: f64,
+        /// The multiple of the robust σ.
+        k: f64,
+        /// `(line, deviation_mm)` of each flagged row.
+        rows: Vec<(u64, f64)>,
+    },
+    /// The identified tool moved too far from the given prior.
+    #[error("the identified tool [{:.4}, {:.4}, {:.4}] mm moved {shift_mm:.4} mm from the given [{:.4}, {:.4}, {:.4}] mm (limit {max_mm} mm): the prior is wrong, measure it again with `abscomp tool-offset` or use --free-tool", identified[0], identified[1], identified[2], prior[0], prior[1], prior[2])]
+    ToolMoved {
+        /// The prior, mm.
+        prior: [f64; 3],
+        /// The identified tool, mm.
+        identified: [f64; 3],
+        /// Distance between them, mm.
+        shift_mm: f64,
+        /// The allowed shift, mm.
+        max_mm: f64,
+    },
+    /// An identified error is implausibly large.
+    #[error("identified {name} = {value:.6} {unit} is implausibly large (limit ±{limit} {unit}): the data or the model is wrong")]
+    Implausible {
+        /// The parameter.
+        name: String,
+        /// Its value.
+        value: f64,
+        /// The limit.
+        limit: f64,
+        /// mm or rad.
+        unit: &'static str,
+    },
+    /// No anchor could be fitted to distance data.
+    #[error("cannot fit the fixed point of the distance measurements: the poses are degenerate")]
+    NoAnchor,
+    /// The noise cannot be estimated (no redundant rows).
+    #[error("cannot estimate the measurement noise: no redundant residual rows")]
+    NoUncertainty,
+    /// The validation set is of another kind.
+    #[error("the validation file holds {found}, the identification used {expected}")]
+    KindMismatch {
+        /// The identification's kind.
+        expected: &'static str,
+        /// The validation file's kind.
+        found: &'static str,
+    },
+}
+
+fn list_rows(rows: &[(u64, f64)]) -> String {
+    rows.iter()
+        .take(20)
+        .map(|(l, d)| format!("line {l} ({d:.4} mm)"))
+        .collect::<Vec<_>>()
+        .join(", ")
+        + if rows.len() > 20 { ", …" } else { "" }
+}

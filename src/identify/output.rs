@@ -1,0 +1,154 @@
+//! Writing results: the parameter file, validated by reading it back and written
+//! atomically (a temporary file in the same folder, synced, then renamed over the target),
+//! so a reader never sees half a file; and the RFC 3339 date of the metadata.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use crate::config::{ParamFile, ParamFileError};
+
+/// Why an output file was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The file would not load back: nothing was written.
+    #[error("refusing to write {path}: the parameter file would not load back: {source}")]
+    Invalid {
+        /// The target.
+        path: String,
+        /// Why it would not load.
+        source: ParamFileError,
+    },
+    /// The file system refused.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The target.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+/// Writes `bytes` to `path` atomically: temp file beside it, fsync, rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let io = |source| OutputError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".to_string());
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
+    }
+    Ok(())
+}
+
+/// Writes a parameter file after checking that its text loads back unchanged.
+pub fn write_param_file(path: &Path, params: &ParamFile) -> Result<(), OutputError> {
+    let text = params.to_toml_string();
+    let shown = path.display().to_string();
+    let back =
+        ParamFile::from_bytes(text.as_bytes(), &shown).map_err(|source| OutputError::Invalid {
+            path: shown.clone(),
+            source,
+        })?;
+    if back.errors != params.errors || back.tool_mm != params.tool_mm {
+        return Err(OutputError::Invalid {
+            path: shown,
+            source: ParamFileError::Parse {
+                path: path.display().to_string(),
+                message: "the values did not survive the round trip".into(),
+            },
+        });
+    }
+    write_atomic(path, text.as_bytes())
+}
+
+/// `time` as RFC 3339 UTC with whole seconds, e.g. `2024-05-01T12:00:00Z`.
+pub fn rfc3339_utc(time: SystemTime) -> String {
+    let secs = time
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let days = secs.div_euclid(86_400);
+    let rem = secs.rem_euclid(86_400);
+    let (y, m, d) = civil_from_days(days);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+/// The current time as RFC 3339 UTC.
+pub fn now_rfc3339() -> String {
+    rfc3339_utc(SystemTime::now())
+}
+
+/// Year, month, day of a count of days since 1970-01-01 (H. Hinnant's civil_from_days).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn known_dates() {
+        let at = |s: u64| rfc3339_utc(UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01T00:00:00Z");
+        assert_eq!(at(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(at(1_709_251_199), "2024-02-29T23:59:59Z");
+        assert_eq!(at(4_102_444_800), "2100-01-01T00:00:00Z");
+    }
+
+    #[test]
+    fn atomic_write_replaces_and_leaves_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.toml");
+        std::fs::write(&p, "old").unwrap();
+        write_param_file(&p, &ParamFile::paper_table_ii()).unwrap();
+        let back = ParamFile::load(&p).unwrap();
+        assert_eq!(back.errors, ParamFile::paper_table_ii().errors);
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn an_implausible_file_is_not_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.toml");
+        let mut params = ParamFile::paper_table_ii();
+        params.errors.dd_mm[5] = 1255.0;
+        let e = write_param_file(&p, &params).unwrap_err();
+        assert!(e.to_string().contains("dd_mm[5]"), "{e}");
+        assert!(!p.exists());
+    }
+}

@@ -1,0 +1,560 @@
+//! The whole identification, from a measurement set to the parameters and what to think of
+//! them: start point, identifiability, solve, outliers, uncertainty, plausibility.
+//!
+//! 1. Start from the nominal model with the tool prior (or the robot's default tool when
+//!    the tool is free); for distances, fit the anchor and length offset to the nominal
+//!    model first.
+//! 2. Compare the data's rank with the rank of a well-spread set of poses (the model's
+//!    structural rank): fewer rows than that, or a lower rank, is refused.
+//! 3. Solve in the identifiable subspace ([`super::solver`]); whatever the data cannot see
+//!    stays at the prior in the minimum-norm sense.
+//! 4. Scan the residuals of every row for outliers; refuse, or refit without them.
+//! 5. Estimate the noise and the parameters' deviations; refuse a tool that moved from its
+//!    prior or an implausibly large error.
+//!
+//! **Points cannot separate the tool's z from Δd_6, nor its rotation about z6 from Δθ_6.**
+//! No method recovers those from points: give the tool (measured with
+//! [`super::tool_offset`]) and the fit keeps it, or pass `free_tool` and the tool takes up
+//! the whole ambiguity, the split with d_6/θ_6 then being arbitrary. Tests that check
+//! recovered parameters therefore use a truth with Δd_6 = Δθ_6 = 0 and the tool given.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::error::IdentifyError;
+use super::identifiability::{analyse, Identifiability, DEFAULT_RANK_TOLERANCE};
+use super::measurements::{Kind, Measurement, MeasurementSet, Observed};
+use super::model::{
+    anchor_of, errors_of, natural_scales, tool_of, unknown_names, unknowns, MeasurementModel,
+    ANCHOR, TOOL,
+};
+use super::outliers::{scan, Flagged, OutlierPolicy, DEFAULT_OUTLIER_K};
+use super::plan::{random_poses, PoseSpace};
+use super::solver::{rms, solve, subspace_basis, FREE_WEIGHT};
+use super::uncertainty::{estimate, Uncertainty};
+use crate::config::params::{MAX_ANGLE_ERROR_RAD, MAX_LENGTH_ERROR_MM, MAX_TOOL_MM};
+use crate::config::{Anchor, Identification, ParamFile};
+use crate::kinematics::{ErrorParams, RobotModel, N_ERRORS};
+use crate::sim::Rng;
+
+/// Default largest allowed move of the identified tool from its prior, mm.
+pub const DEFAULT_MAX_TOOL_SHIFT_MM: f64 = 1.0;
+/// Residual rows required beyond the structural rank, so the noise can be estimated.
+pub const MIN_REDUNDANT_ROWS: usize = 6;
+/// Poses of the well-spread reference set that gives the structural rank.
+const STRUCTURAL_POSES: usize = 60;
+/// Seed of that reference set: fixed, so the same data always get the same verdict.
+const STRUCTURAL_SEED: u64 = 0x5EED_1D3A;
+
+/// How to identify.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IdentifyOptions {
+    /// The tool prior (mm, in {6}); with `free_tool`, only the starting value.
+    pub tool_mm: [f64; 3],
+    /// Fit the tool freely (no prior): it takes up the directions it shares with d_6/θ_6.
+    pub free_tool: bool,
+    /// Largest allowed move of the tool from its prior, mm (ignored with `free_tool`).
+    pub max_tool_shift_mm: f64,
+    /// Relative singular-value threshold of the rank.
+    pub rank_tolerance: f64,
+    /// Refuse or refit when rows are flagged as outliers.
+    pub outliers: OutlierPolicy,
+    /// Outlier threshold in robust standard deviations.
+    pub outlier_k: f64,
+    /// Refuse errors beyond the parameter file's plausibility limits (5 mm, 0.05 rad). Turn
+    /// it off only to study a fit: the parameter-file loader refuses such values anyway.
+    pub check_plausible: bool,
+}
+
+impl IdentifyOptions {
+    /// Defaults with the tool prior `tool_mm`.
+    pub fn with_tool(tool_mm: [f64; 3]) -> IdentifyOptions {
+        IdentifyOptions {
+            tool_mm,
+            free_tool: false,
+            max_tool_shift_mm: DEFAULT_MAX_TOOL_SHIFT_MM,
+            rank_tolerance: DEFAULT_RANK_TOLERANCE,
+            outliers: OutlierPolicy::Refuse,
+            outlier_k: DEFAULT_OUTLIER_K,
+            check_plausible: true,
+        }
+    }
+
+    /// Defaults with a freely fitted tool starting from `start_mm`.
+    pub fn free_tool(start_mm: [f64; 3]) -> IdentifyOptions {
+        IdentifyOptions {
+            free_tool: true,
+            ..IdentifyOptions::with_tool(start_mm)
+        }
+    }
+}
+
+/// The result of an identification.
+#[derive(Clone, Debug)]
+pub struct Identified {
+    /// Points or distances.
+    pub kind: Kind,
+    /// All unknowns (errors, tool, and for distances anchor and offset).
+    pub x: DVector<f64>,
+    /// Names of the unknowns.
+    pub names: Vec<&'static str>,
+    /// The identified errors.
+    pub errors: ErrorParams,
+    /// The identified tool, mm.
+    pub tool_mm: [f64; 3],
+    /// The tool prior (or start value), mm.
+    pub tool_prior_mm: [f64; 3],
+    /// Whether the tool was fitted freely.
+    pub free_tool: bool,
+    /// The fitted anchor and length offset (distances).
+    pub anchor: Option<Anchor>,
+    /// The anchor and offset fitted to the nominal model (distances): the "before" baseline.
+    pub nominal_anchor: Option<Anchor>,
+    /// Identifiability at the start point, for the rows used.
+    pub analysis: Identifiability,
+    /// Rank of a well-spread reference set of poses.
+    pub structural_rank: usize,
+    /// Noise, deviations and correlations.
+    pub uncertainty: Uncertainty,
+    /// Rows flagged as outliers (left out when `outliers_removed`).
+    pub flagged: Vec<Flagged>,
+    /// The outlier threshold of the final fit, mm.
+    pub outlier_threshold_mm: f64,
+    /// Whether flagged rows were left out of the final fit.
+    pub outliers_removed: bool,
+    /// Poses in the input.
+    pub poses_total: usize,
+    /// Poses used by the final fit.
+    pub poses_used: usize,
+    /// RMS of the final fit's residual components, mm.
+    pub residual_rms_mm: f64,
+    /// Per-pose error of every input row with the nominal model, mm.
+    pub fit_before_mm: Vec<f64>,
+    /// Per-pose error of every input row with the identified model, mm.
+    pub fit_after_mm: Vec<f64>,
+    /// Residual evaluations of the final solve.
+    pub evaluations: usize,
+    /// What the engineer should know before trusting the file.
+    pub warnings: Vec<String>,
+}
+
+/// Where the data came from, for the parameter file's metadata.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Provenance {
+    /// The measurement file as named on the command line.
+    pub input_file: Option<String>,
+    /// SHA-256 of its bytes, hex.
+    pub input_sha256: Option<String>,
+    /// When the file is written, RFC 3339 UTC.
+    pub created_utc: Option<String>,
+}
+
+/// One fit of a fixed set of rows.
+struct Fit {
+    x: DVector<f64>,
+    analysis: Identifiability,
+    basis: DMatrix<f64>,
+    residuals: DVector<f64>,
+    jacobian: DMatrix<f64>,
+    evaluations: usize,
+}
+
+/// Identifies `robot`'s errors from `set`.
+pub fn identify(
+    robot: &RobotModel,
+    set: &MeasurementSet,
+    opts: &IdentifyOptions,
+) -> Result<Identified, IdentifyError> {
+    let kind = set.kind;
+    let names = unknown_names(kind);
+    let per_pose = kind.residuals_per_pose();
+    let all = MeasurementModel::new(robot, set);
+    let x0_all = start_point(&all, opts.tool_mm)?;
+    let structural = structural_rank(robot, kind, &x0_all, opts.rank_tolerance)?;
+
+    let mut excluded: Vec<usize> = Vec::new();
+    let (fit, scan_result) = loop {
+        let active = set.filtered(|i| !excluded.contains(&i));
+        let fit = fit_rows(robot, &active, opts, structural)?;
+        let r_all = all.residuals(&fit.x);
+        let s = scan(&r_all, per_pose, opts.outlier_k);
+        let new: Vec<usize> = s
+            .flagged
+            .iter()
+            .map(|f| f.0)
+            .filter(|i| !excluded.contains(i))
+            .collect();
+        if new.is_empty() || opts.outliers == OutlierPolicy::Keep {
+            break (fit, s);
+        }
+        if opts.outliers == OutlierPolicy::Refuse {
+            return Err(IdentifyError::Outliers {
+                threshold_mm: s.threshold_mm,
+                k: opts.outlier_k,
+                rows: s
+                    .flagged
+                    .iter()
+                    .map(|&(i, d)| (set.rows[i].line, d))
+                    .collect(),
+            });
+        }
+        excluded.extend(new);
+        excluded.sort_unstable();
+    };
+
+    let x = fit.x.clone();
+    let tool_mm = tool_of(&x);
+    let mut warnings = Vec::new();
+    if !opts.free_tool {
+        let shift_mm = (Vector3::from(tool_mm) - Vector3::from(opts.tool_mm)).norm();
+        if shift_mm.is_nan() || shift_mm > opts.max_tool_shift_mm {
+            return Err(IdentifyError::ToolMoved {
+                prior: opts.tool_mm,
+                identified: tool_mm,
+                shift_mm,
+                max_mm: opts.max_tool_shift_mm,
+            });
+        }
+    } else {
+        warnings.push(
+            "the tool was fitted freely (--free-tool): points or distances cannot separate the \
+             tool's z from d_6 nor its rotation about z6 from theta_6, so the split between the \
+             tool and d_6/theta_6 in this file is arbitrary (the tool took it all)"
+                .to_string(),
+        );
+    }
+    if opts.check_plausible {
+        check_plausible(&x, &names)?;
+    }
+    let uncertainty = estimate(
+        &fit.jacobian,
+        &fit.basis,
+        &fit.residuals,
+        &fit.analysis.redundancies,
+    )
+    .ok_or(IdentifyError::NoUncertainty)?;
+    for &(a, b, rho) in &uncertainty.correlated {
+        warnings.push(format!(
+            "{} and {} are correlated (rho = {rho:+.3}): the data barely separate them",
+            names[a], names[b]
+        ));
+    }
+    let redundant_rows = fit.residuals.len().saturating_sub(fit.analysis.rank);
+    if redundant_rows < fit.analysis.rank {
+        warnings.push(format!(
+            "only {redundant_rows} residual rows beyond the {} identified combinations: the noise \
+             estimate and the deviations are rough; measure more poses",
+            fit.analysis.rank
+        ));
+    }
+
+    // The "before" baseline: the nominal model with the identified tool (and, for
+    // distances, its own anchor fit).
+    let mut x_nominal = unknowns(&ErrorParams::zero(), tool_mm, None);
+    let mut nominal_anchor = None;
+    if kind == Kind::Distances {
+        let base = fit_anchor(&all, &ErrorParams::zero(), tool_mm)?;
+        nominal_anchor = anchor_of(&base).map(to_anchor);
+        x_nominal = base;
+    }
+    let fit_before_mm = all.per_pose_errors(&all.residuals(&x_nominal));
+    let fit_after_mm = all.per_pose_errors(&all.residuals(&x));
+    // Refit: the rows left out, with their deviation from the final fit. Keep: the rows the
+    // rule flags in the final fit, which used them.
+    let flagged_rows: Vec<usize> = if opts.outliers == OutlierPolicy::Keep {
+        scan_result.flagged.iter().map(|f| f.0).collect()
+    } else {
+        excluded.clone()
+    };
+    let flagged = flagged_rows
+        .iter()
+        .map(|&i| Flagged {
+            index: i,
+            line: set.rows[i].line,
+            deviation_mm: scan_result
+                .flagged
+                .iter()
+                .find(|f| f.0 == i)
+                .map(|f| f.1)
+                .unwrap_or_else(|| fit_after_mm[i]),
+        })
+        .collect::<Vec<_>>();
+    if opts.outliers == OutlierPolicy::Keep && !flagged.is_empty() {
+        warnings.push(format!(
+            "{} row(s) are flagged as outliers and were kept in the fit (--outliers keep)",
+            flagged.len()
+        ));
+    }
+    Ok(Identified {
+        kind,
+        names,
+        errors: errors_of(&x),
+        tool_mm,
+        tool_prior_mm: opts.tool_mm,
+        free_tool: opts.free_tool,
+        anchor: anchor_of(&x).map(to_anchor),
+        nominal_anchor,
+        structural_rank: structural,
+        uncertainty,
+        outliers_removed: !excluded.is_empty(),
+        flagged,
+        outlier_threshold_mm: scan_result.threshold_mm,
+        poses_total: set.len(),
+        poses_used: set.len() - excluded.len(),
+        residual_rms_mm: rms(&fit.residuals),
+        fit_before_mm,
+        fit_after_mm,
+        evaluations: fit.evaluations,
+        warnings,
+        analysis: fit.analysis,
+        x,
+    })
+}
+
+fn to_anchor((a, l0): (Vector3<f64>, f64)) -> Anchor {
+    Anchor {
+        x_mm: a.x,
+        y_mm: a.y,
+        z_mm: a.z,
+        length_offset_mm: l0,
+    }
+}
+
+/// The metric weights: natural scales, with free unknowns (tool when free, anchor, offset)
+/// made cheap to move.
+fn weights(kind: Kind, free_tool: bool) -> DVector<f64> {
+    let mut w = natural_scales(kind);
+    let n = w.len();
+    for i in TOOL..n {
+        if i >= ANCHOR || free_tool {
+            w[i] *= FREE_WEIGHT;
+        }
+    }
+    w
+}
+
+/// Nominal errors, the tool prior, and for distances the anchor fitted to that model.
+fn start_point(
+    model: &MeasurementModel<'_>,
+    tool_mm: [f64; 3],
+) -> Result<DVector<f64>, IdentifyError> {
+    match model.kind() {
+        Kind::Points => Ok(unknowns(&ErrorParams::zero(), tool_mm, None)),
+        Kind::Distances => fit_anchor(model, &ErrorParams::zero(), tool_mm),
+    }
+}
+
+/// The anchor and length offset that best fit the distances with `errors` and `tool_mm`
+/// held fixed: a linear first guess from `(L − l₀)² = |P − A|²`, then Levenberg–Marquardt.
+fn fit_anchor(
+    model: &MeasurementModel<'_>,
+    errors: &ErrorParams,
+    tool_mm: [f64; 3],
+) -> Result<DVector<f64>, IdentifyError> {
+    let x = unknowns(errors, tool_mm, Some(([0.0; 3], 0.0)));
+    // Predicted points: the residual with anchor 0 and offset 0 is |P| − L, which does not
+    // give P; evaluate the kinematics directly.
+    let kin = model.kinematics(&x);
+    let (points, lengths) = model.points_and_lengths(&kin);
+    let guess = linear_anchor_guess(&points, &lengths).ok_or(IdentifyError::NoAnchor)?;
+    let x0 = unknowns(errors, tool_mm, Some(guess));
+    let n = x0.len();
+    let basis = DMatrix::from_fn(n, 4, |r, c| if r == ANCHOR + c { 1.0 } else { 0.0 });
+    let sol = solve(model, &x0, &basis).map_err(|_| IdentifyError::NoAnchor)?;
+    Ok(sol.x)
+}
+
+/// Least squares for `L² − |P|² = −2P·A + 2L·l₀ + (|A|² − l₀²)`, linear in `(A, l₀, c)`;
+/// with `l₀ = 0` if the five unknowns are not all determined.
+fn linear_anchor_guess(points: &[Vector3<f64>], lengths: &[f64]) -> Option<([f64; 3], f64)> {
+    let n = points.len();
+    for with_offset in [true, false] {
+        let cols = if with_offset { 5 } else { 4 };
+        if n < cols {
+            continue;
+        }
+        let a = DMatrix::from_fn(n, cols, |i, c| match c {
+            0..=2 => -2.0 * points[i][c],
+            3 if with_offset => 2.0 * lengths[i],
+            _ => 1.0,
+        });
+        let b = DVector::from_fn(n, |i, _| lengths[i] * lengths[i] - points[i].norm_squared());
+        let svd = a.svd(true, true);
+        let top = svd.singular_values.max();
+        if svd.singular_values.min() <= 1e-10 * top || !top.is_finite() {
+            continue;
+        }
+        let sol = svd.solve(&b, 0.0).ok()?;
+        let l0 = if with_offset { sol[3] } else { 0.0 };
+        if sol.iter().all(|v| v.is_finite()) {
+            return Some(([sol[0], sol[1], sol[2]], l0));
+        }
+    }
+    None
+}
+
+/// The rank of a well-spread reference set of poses at the start point `x0`.
+fn structural_rank(
+    robot: &RobotModel,
+    kind: Kind,
+    x0: &DVector<f64>,
+    rel_tol: f64,
+) -> Result<usize, IdentifyError> {
+    let tool = tool_of(x0);
+    let mut rng = Rng::new(STRUCTURAL_SEED);
+    let poses = random_poses(robot, &PoseSpace::new(tool), STRUCTURAL_POSES, &mut rng)
+        .map_err(|_| IdentifyError::NoAnchor)?;
+    let rows = poses
+        .iter()
+        .map(|q| Measurement {
+            line: 0,
+            q_deg: *q,
+            observed: match kind {
+                Kind::Points => Observed::Point([0.0; 3]),
+                Kind::Distances => Observed::Length(0.0),
+            },
+        })
+        .collect();
+    let reference = MeasurementSet::new(kind, rows);
+    let model = MeasurementModel::new(robot, &reference);
+    let (_, j) = model.residuals_and_jacobian(x0);
+    let names = unknown_names(kind);
+    let a = analyse(&j, &natural_scales(kind), &names, poses.len(), rel_tol)?;
+    Ok(a.rank)
+}
+
+/// Analyses and solves one fixed set of rows.
+fn fit_rows(
+    robot: &RobotModel,
+    set: &MeasurementSet,
+    opts: &IdentifyOptions,
+    structural: usize,
+) -> Result<Fit, IdentifyError> {
+    let kind = set.kind;
+    let model = MeasurementModel::new(robot, set);
+    let rows = model.n_residuals();
+    let needed = structural + MIN_REDUNDANT_ROWS;
+    if rows < needed {
+        let per = kind.residuals_per_pose();
+        return Err(IdentifyError::TooFewPoses {
+            poses: set.len(),
+            rows,
+            structural_rank: structural,
+            needed,
+            min_poses: needed.div_ceil(per),
+        });
+    }
+    let x0 = start_point(&model, opts.tool_mm)?;
+    let names = unknown_names(kind);
+    let scales = natural_scales(kind);
+    let (_, j0) = model.residuals_and_jacobian(&x0);
+    let analysis = analyse(&j0, &scales, &names, set.len(), opts.rank_tolerance)?;
+    if analysis.rank < structural {
+        return Err(IdentifyError::PoorData {
+            rank: analysis.rank,
+            structural_rank: structural,
+            unseen: analysis.labels(&names).join(", "),
+        });
+    }
+    let mut basis = subspace_basis(
+        &analysis.null_physical,
+        &weights(kind, opts.free_tool),
+        &scales,
+    )?;
+    // An unknown with no effect at all stays exactly at its prior, not at rounding noise.
+    for g in analysis
+        .redundancies
+        .iter()
+        .filter(|g| g.identifiable.is_empty())
+    {
+        for &i in &g.members {
+            basis.row_mut(i).fill(0.0);
+        }
+    }
+    let sol = solve(&model, &x0, &basis)?;
+    let (residuals, jacobian) = model.residuals_and_jacobian(&sol.x);
+    Ok(Fit {
+        x: sol.x,
+        analysis,
+        basis,
+        residuals,
+        jacobian,
+        evaluations: sol.evaluations,
+    })
+}
+
+/// Refuses errors beyond the parameter file's plausibility limits.
+fn check_plausible(x: &DVector<f64>, names: &[&str]) -> Result<(), IdentifyError> {
+    for i in 0..N_ERRORS.min(x.len()) {
+        let (limit, unit) = if super::model::is_angle(i) {
+            (MAX_ANGLE_ERROR_RAD, "rad")
+        } else {
+            (MAX_LENGTH_ERROR_MM, "mm")
+        };
+        if x[i].is_nan() || x[i].abs() > limit {
+            return Err(IdentifyError::Implausible {
+                name: names[i].to_string(),
+                value: x[i],
+                limit,
+                unit,
+            });
+        }
+    }
+    for k in 0..3 {
+        if x[TOOL + k].is_nan() || x[TOOL + k].abs() > MAX_TOOL_MM {
+            return Err(IdentifyError::Implausible {
+                name: names[TOOL + k].to_string(),
+                value: x[TOOL + k],
+                limit: MAX_TOOL_MM,
+                unit: "mm",
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Identified {
+    /// The labels of what the data could not separate.
+    pub fn unidentifiable(&self) -> Vec<String> {
+        self.analysis.labels(&self.names)
+    }
+
+    /// The parameter file, with the metadata of how it was made.
+    pub fn param_file(&self, robot: &RobotModel, provenance: &Provenance) -> ParamFile {
+        let mut p = ParamFile::from_parts(self.errors, self.tool_mm);
+        p.robot_model = Some(robot.name.clone());
+        p.anchor = self.anchor;
+        let mut notes = Vec::new();
+        if self.free_tool {
+            notes.push("tool fitted freely: its split with d_6/theta_6 is arbitrary".to_string());
+        }
+        if !self.outliers_removed && !self.flagged.is_empty() {
+            notes.push(format!(
+                "{} rows flagged as outliers were kept",
+                self.flagged.len()
+            ));
+        }
+        if self.kind == Kind::Distances {
+            notes.push(
+                "[anchor] is the fitted fixed point of the distances; the daemon ignores it"
+                    .to_string(),
+            );
+        }
+        p.identification = Some(Identification {
+            created_utc: provenance.created_utc.clone(),
+            abscomp_version: Some(env!("CARGO_PKG_VERSION").to_string()),
+            input_file: provenance.input_file.clone(),
+            input_sha256: provenance.input_sha256.clone(),
+            kind: Some(self.kind.as_str().to_string()),
+            poses: Some(self.poses_used as u64),
+            outliers_removed: Some((self.poses_total - self.poses_used) as u64),
+            rank: Some(self.analysis.rank as u64),
+            condition_number: Some(self.analysis.condition_number),
+            residual_rms_mm: Some(self.residual_rms_mm),
+            noise_sigma_mm: Some(self.uncertainty.noise_sigma_mm),
+            tool_mode: Some(if self.free_tool { "free" } else { "prior" }.to_string()),
+            unidentifiable: Some(self.unidentifiable()),
+            notes: (!notes.is_empty()).then(|| notes.join("; ")),
+        });
+        p
+    }
+}

@@ -1,0 +1,543 @@
+//! Pose planning: which joint configurations to measure so the identifiable parameters are
+//! seen as well as possible.
+//!
+//! Candidates are drawn at random inside the joint limits (less a margin), away from
+//! singularities (the smallest singular value of the flange Jacobian, with its position
+//! rows divided by [`CHAR_LENGTH_MM`], must exceed a threshold) and above a floor height.
+//! Each candidate's 3×n point Jacobian (natural scales) is projected on the identifiable
+//! subspace of all candidates together; a set of N poses has the information matrix
+//! `M = Σ AᵢᵀAᵢ` there.
+//!
+//! Starting from N random candidates, a DETMAX-like exchange (Mitchell 1974) adds the
+//! candidate that raises the index most, then drops the member whose loss hurts least,
+//! until the dropped pose is the one just added. For O1 (the default) the gains are exact
+//! rank-3 determinant updates, `det(M + AᵀA) = det(M)·det(I + A M⁻¹ Aᵀ)`; for O4 the
+//! candidates are screened by the first-order change of the extreme eigenvalues and the
+//! best few evaluated exactly.
+
+use nalgebra::{DMatrix, DVector, Dyn, Matrix3};
+
+use super::identifiability::{analyse, AnalysisError, DEFAULT_RANK_TOLERANCE};
+use super::measurements::Kind;
+use super::model::{natural_scales, unknown_names, CHAR_LENGTH_MM};
+use crate::kinematics::{deg_to_rad, Kinematics, RobotModel};
+use crate::sim::Rng;
+
+/// Default number of random candidates.
+pub const DEFAULT_CANDIDATES: usize = 2000;
+/// Default distance kept from each joint limit, degrees.
+pub const DEFAULT_LIMIT_MARGIN_DEG: f64 = 5.0;
+/// Default threshold on the smallest singular value of the scaled flange Jacobian.
+pub const DEFAULT_MIN_SINGULAR: f64 = 0.1;
+/// Default lowest height of the measured point above the base plane (z in {0}), mm.
+pub const DEFAULT_MIN_HEIGHT_MM: f64 = 50.0;
+/// Joint 6 turns are sampled within ±180°: more turns look the same to a tracker.
+const JOINT6_SPAN_DEG: f64 = 180.0;
+/// Candidates tried per accepted one before the sampler gives up.
+const MAX_REJECTIONS_PER_POSE: usize = 200;
+/// Exactly evaluated candidates per O4 step.
+const O4_SHORTLIST: usize = 12;
+
+/// The observability index a plan maximises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Index {
+    /// O1: the geometric mean of the singular values over √N (D-optimal).
+    #[default]
+    O1,
+    /// O4: σ_min²/σ_max, the noise amplification index.
+    O4,
+}
+
+impl std::str::FromStr for Index {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Index, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "o1" => Ok(Index::O1),
+            "o4" => Ok(Index::O4),
+            other => Err(format!("unknown index `{other}`: expected o1 or o4")),
+        }
+    }
+}
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Index::O1 => "O1",
+            Index::O4 => "O4",
+        })
+    }
+}
+
+/// Where candidates may lie.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseSpace {
+    /// Distance kept from each joint limit, degrees.
+    pub limit_margin_deg: f64,
+    /// Smallest allowed singular value of the flange Jacobian `[v/CHAR_LENGTH_MM; ω]`.
+    pub min_singular: f64,
+    /// Lowest height of the measured point above the base plane, mm.
+    pub min_height_mm: f64,
+    /// Measured point in the flange frame, mm (for the height test).
+    pub tool_mm: [f64; 3],
+}
+
+impl PoseSpace {
+    /// The defaults with the tool `tool_mm`.
+    pub fn new(tool_mm: [f64; 3]) -> PoseSpace {
+        PoseSpace {
+            limit_margin_deg: DEFAULT_LIMIT_MARGIN_DEG,
+            min_singular: DEFAULT_MIN_SINGULAR,
+            min_height_mm: DEFAULT_MIN_HEIGHT_MM,
+            tool_mm,
+        }
+    }
+}
+
+/// Settings of [`plan_poses`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanSettings {
+    /// Number of poses wanted.
+    pub n_poses: usize,
+    /// Number of random candidates.
+    pub n_candidates: usize,
+    /// Seed of the candidate sampler.
+    pub seed: u64,
+    /// The index to maximise.
+    pub index: Index,
+    /// Where candidates may lie.
+    pub space: PoseSpace,
+}
+
+impl PlanSettings {
+    /// `n_poses` poses from the default candidates, O1, with the tool `tool_mm`.
+    pub fn new(n_poses: usize, seed: u64, tool_mm: [f64; 3]) -> PlanSettings {
+        PlanSettings {
+            n_poses,
+            n_candidates: DEFAULT_CANDIDATES,
+            seed,
+            index: Index::O1,
+            space: PoseSpace::new(tool_mm),
+        }
+    }
+}
+
+/// A planned set of poses.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The chosen joints, degrees.
+    pub poses_deg: Vec<[f64; 6]>,
+    /// The maximised index of the chosen set.
+    pub index: Index,
+    /// Its value for the chosen set.
+    pub value: f64,
+    /// Its value for N random candidates (the exchange's starting set).
+    pub random_value: f64,
+    /// Rank of the identifiable subspace the index is computed in.
+    pub rank: usize,
+    /// Exchanges made.
+    pub exchanges: usize,
+}
+
+/// Why no plan was made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// N is too small to see every identifiable direction.
+    #[error("{n_poses} poses give {rows} measurement rows, fewer than the {rank} identifiable combinations: ask for at least {min_poses}")]
+    TooFewPoses {
+        /// Poses asked for.
+        n_poses: usize,
+        /// Residual rows they give.
+        rows: usize,
+        /// The identifiable rank.
+        rank: usize,
+        /// The smallest workable N.
+        min_poses: usize,
+    },
+    /// Too few candidates for the number of poses.
+    #[error("{n_candidates} candidates cannot supply {n_poses} distinct poses")]
+    TooFewCandidates {
+        /// Candidates asked for.
+        n_candidates: usize,
+        /// Poses asked for.
+        n_poses: usize,
+    },
+    /// The sampler found too few admissible poses (limits, singularities, floor).
+    #[error("only {found} of {wanted} admissible random poses found: the joint limits, singularity threshold or floor height leave too little room")]
+    NoRoom {
+        /// Poses found.
+        found: usize,
+        /// Poses wanted.
+        wanted: usize,
+    },
+    /// The identifiability analysis failed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+}
+
+/// Whether `q_deg` lies in the pose space of `robot` (nominal kinematics `kin`).
+pub fn admissible(
+    robot: &RobotModel,
+    kin: &Kinematics,
+    space: &PoseSpace,
+    q_deg: &[f64; 6],
+) -> bool {
+    for i in 0..6 {
+        let (lo, hi) = robot.limits_deg[i];
+        if q_deg[i] < lo + space.limit_margin_deg || q_deg[i] > hi - space.limit_margin_deg {
+            return false;
+        }
+    }
+    let q = deg_to_rad(q_deg);
+    let fr = kin.frames(&q);
+    // Height above the base plane: z of the point in {0}; nominal {0} = {m}.
+    if fr.point_mm.z < space.min_height_mm {
+        return false;
+    }
+    let mut j = crate::kinematics::flange_jacobian_of(&fr);
+    for r in 0..3 {
+        j.row_mut(r).unscale_mut(CHAR_LENGTH_MM);
+    }
+    let sv = j.singular_values();
+    sv.iter().all(|s| *s >= space.min_singular)
+}
+
+/// `n` admissible random poses (degrees), uniform in the joint ranges before rejection.
+pub fn random_poses(
+    robot: &RobotModel,
+    space: &PoseSpace,
+    n: usize,
+    rng: &mut Rng,
+) -> Result<Vec<[f64; 6]>, PlanError> {
+    let kin = Kinematics::nominal(robot, space.tool_mm);
+    let mut out = Vec::with_capacity(n);
+    let mut tries = 0usize;
+    while out.len() < n {
+        tries += 1;
+        if tries > n.saturating_mul(MAX_REJECTIONS_PER_POSE).max(1000) {
+            return Err(PlanError::NoRoom {
+                found: out.len(),
+                wanted: n,
+            });
+        }
+        let mut q = [0.0; 6];
+        for i in 0..6 {
+            let (mut lo, mut hi) = robot.limits_deg[i];
+            if i == 5 {
+                lo = lo.max(-JOINT6_SPAN_DEG);
+                hi = hi.min(JOINT6_SPAN_DEG);
+            }
+            q[i] = rng.range(lo, hi);
+        }
+        if admissible(robot, &kin, space, &q) {
+            out.push(q);
+        }
+    }
+    Ok(out)
+}
+
+/// The projected Jacobians `Aᵢ = Jᵢ·diag(s)·V_r` (3×r) of point measurements at `poses`,
+/// and the rank r, with the subspace taken from the poses themselves.
+fn projected_jacobians(
+    robot: &RobotModel,
+    tool_mm: [f64; 3],
+    poses: &[[f64; 6]],
+) -> Result<(Vec<DMatrix<f64>>, usize), PlanError> {
+    let kin = Kinematics::nominal(robot, tool_mm);
+    let scales = natural_scales(Kind::Points);
+    let n = scales.len();
+    let mut stacked = DMatrix::zeros(3 * poses.len(), n);
+    for (i, q) in poses.iter().enumerate() {
+        let j = kin.param_jacobian(&deg_to_rad(q));
+        for r in 0..3 {
+            for c in 0..n {
+                stacked[(3 * i + r, c)] = j[(r, c)] * scales[c];
+            }
+        }
+    }
+    let names = unknown_names(Kind::Points);
+    let a = analyse(
+        &stacked,
+        &scales,
+        &names,
+        poses.len(),
+        DEFAULT_RANK_TOLERANCE,
+    )?;
+    let v = &a.range_scaled;
+    let blocks = (0..poses.len())
+        .map(|i| stacked.rows(3 * i, 3) * v)
+        .collect();
+    Ok((blocks, a.rank))
+}
+
+/// The index of the information matrix `m` of `n_poses` poses.
+fn index_of(m: &DMatrix<f64>, n_poses: usize, index: Index) -> f64 {
+    let r = m.nrows();
+    let eig = m.clone().symmetric_eigen();
+    let mut lo = f64::INFINITY;
+    let mut hi = 0.0f64;
+    let mut log_sum = 0.0;
+    for &l in eig.eigenvalues.iter() {
+        let l = l.max(0.0);
+        lo = lo.min(l);
+        hi = hi.max(l);
+        log_sum += 0.5 * l.max(1e-300).ln();
+    }
+    match index {
+        Index::O1 => (log_sum / r as f64).exp() / (n_poses.max(1) as f64).sqrt(),
+        Index::O4 => {
+            if hi > 0.0 {
+                lo / hi.sqrt()
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+fn information(blocks: &[DMatrix<f64>], members: &[usize], r: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(r, r);
+    for &i in members {
+        m += blocks[i].transpose() * &blocks[i];
+    }
+    m
+}
+
+/// `det(I₃ ± A M⁻¹ Aᵀ)` from the Cholesky factor of M: the factor by which det(M) changes
+/// when the pose with block A is added (+) or removed (−).
+fn det_factor(chol: &nalgebra::Cholesky<f64, Dyn>, a: &DMatrix<f64>, sign: f64) -> f64 {
+    let x = chol.solve(&a.transpose());
+    let g: DMatrix<f64> = a * x;
+    let m3 = Matrix3::from_fn(|i, j| if i == j { 1.0 } else { 0.0 } + sign * g[(i, j)]);
+    m3.determinant()
+}
+
+/// Plans `settings.n_poses` poses for point measurements with `robot`.
+pub fn plan_poses(robot: &RobotModel, settings: &PlanSettings) -> Result<Plan, PlanError> {
+    let n = settings.n_poses;
+    if settings.n_candidates < n || n == 0 {
+        return Err(PlanError::TooFewCandidates {
+            n_candidates: settings.n_candidates,
+            n_poses: n,
+        });
+    }
+    let mut rng = Rng::new(settings.seed);
+    let candidates = random_poses(robot, &settings.space, settings.n_candidates, &mut rng)?;
+    let (blocks, r) = projected_jacobians(robot, settings.space.tool_mm, &candidates)?;
+    if 3 * n < r + 1 {
+        return Err(PlanError::TooFewPoses {
+            n_poses: n,
+            rows: 3 * n,
+            rank: r,
+            min_poses: r / 3 + 1,
+        });
+    }
+    // The first N candidates are N random poses: the reference and the starting set.
+    let mut members: Vec<usize> = (0..n).collect();
+    let mut m = information(&blocks, &members, r);
+    let random_value = index_of(&m, n, settings.index);
+    let mut in_set = vec![false; candidates.len()];
+    for &i in &members {
+        in_set[i] = true;
+    }
+    // Regularise a singular start so the exchange can begin; the final value is exact.
+    let ridge = 1e-9 * (m.trace() / r as f64).max(1e-12);
+    let mut exchanges = 0;
+    let max_exchanges = 20 * n + 100;
+    while exchanges < max_exchanges {
+        let mut mr = m.clone();
+        for d in 0..r {
+            mr[(d, d)] += ridge;
+        }
+        let Some(added) = best_addition(&blocks, &in_set, &mr, settings.index, n) else {
+            break;
+        };
+        let mut m_plus = m.clone() + blocks[added].transpose() * &blocks[added];
+        let mut trial = members.clone();
+        trial.push(added);
+        let mut mpr = m_plus.clone();
+        for d in 0..r {
+            mpr[(d, d)] += ridge;
+        }
+        let Some(pos) = best_removal(&blocks, &trial, &mpr, settings.index, n) else {
+            break;
+        };
+        let removed = trial[pos];
+        if removed == added {
+            break;
+        }
+        m_plus -= blocks[removed].transpose() * &blocks[removed];
+        let before = index_of(&m, n, settings.index);
+        let after = index_of(&m_plus, n, settings.index);
+        if after <= before * (1.0 + 1e-12) {
+            break;
+        }
+        trial.remove(pos);
+        members = trial;
+        in_set[added] = true;
+        in_set[removed] = false;
+        m = m_plus;
+        exchanges += 1;
+    }
+    let value = index_of(&m, n, settings.index);
+    Ok(Plan {
+        poses_deg: members.iter().map(|&i| candidates[i]).collect(),
+        index: settings.index,
+        value,
+        random_value,
+        rank: r,
+        exchanges,
+    })
+}
+
+/// The candidate outside the set whose addition raises the index most.
+fn best_addition(
+    blocks: &[DMatrix<f64>],
+    in_set: &[bool],
+    m: &DMatrix<f64>,
+    index: Index,
+    n: usize,
+) -> Option<usize> {
+    match index {
+        Index::O1 => {
+            let chol = m.clone().cholesky()?;
+            (0..blocks.len())
+                .filter(|&i| !in_set[i])
+                .map(|i| (i, det_factor(&chol, &blocks[i], 1.0)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(i, _)| i)
+        }
+        Index::O4 => {
+            let eig = m.clone().symmetric_eigen();
+            let (kmin, kmax) = extreme_eigen(&eig.eigenvalues);
+            let vmin = eig.eigenvectors.column(kmin).into_owned();
+            let vmax = eig.eigenvectors.column(kmax).into_owned();
+            let (lmin, lmax) = (eig.eigenvalues[kmin], eig.eigenvalues[kmax]);
+            let mut scored: Vec<(usize, f64)> = (0..blocks.len())
+                .filter(|&i| !in_set[i])
+                .map(|i| {
+                    let a = &blocks[i];
+                    let gmin = (a * &vmin).norm_squared();
+                    let gmax = (a * &vmax).norm_squared();
+                    (i, (lmin + gmin) / (lmax + gmax).sqrt())
+                })
+                .collect();
+            scored.sort_by(|a, b| b.1.total_cmp(&a.1));
+            scored
+                .iter()
+                .take(O4_SHORTLIST)
+                .map(|&(i, _)| {
+                    let mp = m + blocks[i].transpose() * &blocks[i];
+                    (i, index_of(&mp, n + 1, Index::O4))
+                })
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(i, _)| i)
+        }
+    }
+}
+
+/// The position in `members` whose removal lowers the index least.
+fn best_removal(
+    blocks: &[DMatrix<f64>],
+    members: &[usize],
+    m: &DMatrix<f64>,
+    index: Index,
+    n: usize,
+) -> Option<usize> {
+    match index {
+        Index::O1 => {
+            let chol = m.clone().cholesky()?;
+            members
+                .iter()
+                .enumerate()
+                .map(|(p, &i)| (p, det_factor(&chol, &blocks[i], -1.0)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(p, _)| p)
+        }
+        Index::O4 => members
+            .iter()
+            .enumerate()
+            .map(|(p, &i)| {
+                let mm = m - blocks[i].transpose() * &blocks[i];
+                (p, index_of(&mm, n, Index::O4))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(p, _)| p),
+    }
+}
+
+fn extreme_eigen(values: &DVector<f64>) -> (usize, usize) {
+    let mut kmin = 0;
+    let mut kmax = 0;
+    for k in 0..values.len() {
+        if values[k] < values[kmin] {
+            kmin = k;
+        }
+        if values[k] > values[kmax] {
+            kmax = k;
+        }
+    }
+    (kmin, kmax)
+}
+
+/// The index of point measurements at `poses` (degrees) with `tool_mm`, in the identifiable
+/// subspace of those poses.
+pub fn observability(
+    robot: &RobotModel,
+    tool_mm: [f64; 3],
+    poses: &[[f64; 6]],
+    index: Index,
+) -> Result<f64, PlanError> {
+    let (blocks, r) = projected_jacobians(robot, tool_mm, poses)?;
+    let all: Vec<usize> = (0..poses.len()).collect();
+    Ok(index_of(&information(&blocks, &all, r), poses.len(), index))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn random_poses_respect_limits_margin_and_singularities() {
+        let robot = RobotModel::irb120();
+        let space = PoseSpace::new([0.0, 0.0, 17.8]);
+        let poses = random_poses(&robot, &space, 200, &mut Rng::new(5)).unwrap();
+        let kin = Kinematics::nominal(&robot, space.tool_mm);
+        for q in &poses {
+            assert!(admissible(&robot, &kin, &space, q), "{q:?}");
+            assert!(q[4].abs() > 1.0, "wrist singular pose {q:?}");
+        }
+        assert!(!admissible(
+            &robot,
+            &kin,
+            &space,
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ));
+    }
+
+    #[test]
+    fn planning_raises_both_indices_over_random_poses() {
+        let robot = RobotModel::irb120();
+        for index in [Index::O1, Index::O4] {
+            let mut s = PlanSettings::new(15, 3, [0.0, 0.0, 17.8]);
+            s.n_candidates = 300;
+            s.index = index;
+            let plan = plan_poses(&robot, &s).unwrap();
+            assert_eq!(plan.poses_deg.len(), 15);
+            assert!(plan.value > plan.random_value, "{index}: {plan:?}");
+            let again = observability(&robot, s.space.tool_mm, &plan.poses_deg, index).unwrap();
+            assert!(
+                (again - plan.value).abs() < 1e-6 * plan.value,
+                "{again} vs {}",
+                plan.value
+            );
+        }
+    }
+
+    #[test]
+    fn too_few_poses_are_refused() {
+        let mut s = PlanSettings::new(3, 1, [0.0, 0.0, 17.8]);
+        s.n_candidates = 100;
+        let e = plan_poses(&RobotModel::irb120(), &s).unwrap_err();
+        assert!(matches!(e, PlanError::TooFewPoses { .. }), "{e}");
+    }
+}

@@ -1,0 +1,341 @@
+//! The identification report: plain text for the terminal, and an SVG plot of the per-pose
+//! errors before and after (hand-written SVG: axes, ticks, two series, a legend).
+
+use std::fmt::Write;
+
+use super::measurements::Kind;
+use super::model::{is_angle, ANCHOR};
+use super::pipeline::Identified;
+use super::validate::{ErrorStats, Validation};
+
+/// The text report of an identification and, if given, its validation.
+pub fn text(id: &Identified, validation: Option<&Validation>) -> String {
+    let mut s = String::new();
+    let _ = write_report(&mut s, id, validation);
+    s
+}
+
+fn write_report(
+    s: &mut String,
+    id: &Identified,
+    validation: Option<&Validation>,
+) -> std::fmt::Result {
+    writeln!(s, "abscomp identification report")?;
+    writeln!(s, "==============================")?;
+    writeln!(
+        s,
+        "data: {} {} poses, {} used{}",
+        id.poses_total,
+        id.kind,
+        id.poses_used,
+        if id.outliers_removed {
+            format!(" ({} outliers left out)", id.flagged.len())
+        } else {
+            String::new()
+        }
+    )?;
+    writeln!(
+        s,
+        "fit: residual RMS {:.4} mm, estimated noise σ = {:.4} mm ({} dof), {} evaluations",
+        id.residual_rms_mm, id.uncertainty.noise_sigma_mm, id.uncertainty.dof, id.evaluations
+    )?;
+    let t = id.tool_mm;
+    if id.free_tool {
+        writeln!(
+            s,
+            "tool: fitted freely: [{:.4}, {:.4}, {:.4}] mm",
+            t[0], t[1], t[2]
+        )?;
+    } else {
+        let p = id.tool_prior_mm;
+        writeln!(
+            s,
+            "tool: prior [{:.4}, {:.4}, {:.4}] mm, identified [{:.4}, {:.4}, {:.4}] mm",
+            p[0], p[1], p[2], t[0], t[1], t[2]
+        )?;
+    }
+    if let Some(a) = id.anchor {
+        writeln!(
+            s,
+            "anchor: [{:.3}, {:.3}, {:.3}] mm, length offset {:.4} mm (predicted L = |P − anchor| + offset)",
+            a.x_mm, a.y_mm, a.z_mm, a.length_offset_mm
+        )?;
+    }
+
+    writeln!(s, "\nidentifiability (scaled Jacobian at the start point)")?;
+    let a = &id.analysis;
+    writeln!(
+        s,
+        "  rank {} of {} unknowns (a well-spread set of poses: {})",
+        a.rank, a.n_unknowns, id.structural_rank
+    )?;
+    writeln!(
+        s,
+        "  condition number {:.4e}, O1 = {:.5}, O4 = {:.5e}",
+        a.condition_number, a.o1, a.o4
+    )?;
+    let labels = id.unidentifiable();
+    if labels.is_empty() {
+        writeln!(s, "  every unknown is identifiable")?;
+    } else {
+        writeln!(
+            s,
+            "  not separable (only the combination shown is identified; the split is the minimum-norm one):"
+        )?;
+        for l in &labels {
+            writeln!(s, "    {l}")?;
+        }
+    }
+
+    writeln!(s, "\nparameters (value ± 1σ; * = in a group above)")?;
+    for i in 0..id.x.len() {
+        if i >= ANCHOR {
+            break;
+        }
+        let unit = if is_angle(i) { "rad" } else { "mm" };
+        let mark = if a.is_identifiable(i) { ' ' } else { '*' };
+        writeln!(
+            s,
+            "  {mark} {:<12} {:>+14.6e} ± {:<10.3e} {unit}",
+            id.names[i], id.x[i], id.uncertainty.std[i]
+        )?;
+    }
+    if !id.uncertainty.correlated.is_empty() {
+        writeln!(s, "\ncorrelated pairs (|ρ| > 0.95):")?;
+        for &(i, k, rho) in &id.uncertainty.correlated {
+            writeln!(s, "  {} / {}: ρ = {rho:+.3}", id.names[i], id.names[k])?;
+        }
+    }
+
+    writeln!(
+        s,
+        "\noutliers (any residual component beyond {:.4} mm from the median):",
+        id.outlier_threshold_mm
+    )?;
+    if id.flagged.is_empty() {
+        writeln!(s, "  none")?;
+    } else {
+        for f in &id.flagged {
+            writeln!(
+                s,
+                "  line {}: {:.4} mm{}",
+                f.line,
+                f.deviation_mm,
+                if id.outliers_removed {
+                    " (left out)"
+                } else {
+                    ""
+                }
+            )?;
+        }
+    }
+
+    writeln!(
+        s,
+        "\nfit data: per-pose error before (nominal) and after (identified model)"
+    )?;
+    stats_table(
+        s,
+        &ErrorStats::of(&id.fit_before_mm),
+        &ErrorStats::of(&id.fit_after_mm),
+    )?;
+    if let Some(v) = validation {
+        writeln!(
+            s,
+            "\nvalidation on {} poses (as the paper's Table VIII)",
+            v.poses
+        )?;
+        stats_table(s, &v.before, &v.after)?;
+        writeln!(
+            s,
+            "  compensation rate (mean): {:.2} %",
+            v.improvement_percent()
+        )?;
+        writeln!(
+            s,
+            "  before = measured − nominal model; after = measured − identified model at the measured \
+             joints, which is what remains once compensation makes the identified model reach the \
+             nominal target."
+        )?;
+    }
+    if id.kind == Kind::Distances {
+        writeln!(
+            s,
+            "  (distances: errors are |ΔL|; the nominal model has its own fitted anchor)"
+        )?;
+    }
+    if !id.warnings.is_empty() {
+        writeln!(s, "\nwarnings:")?;
+        for w in &id.warnings {
+            writeln!(s, "  ! {w}")?;
+        }
+    }
+    Ok(())
+}
+
+fn stats_table(s: &mut String, before: &ErrorStats, after: &ErrorStats) -> std::fmt::Result {
+    writeln!(s, "  {:>6} {:>12} {:>12}", "", "before mm", "after mm")?;
+    writeln!(
+        s,
+        "  {:>6} {:>12.4} {:>12.4}",
+        "mean", before.mean_mm, after.mean_mm
+    )?;
+    writeln!(
+        s,
+        "  {:>6} {:>12.4} {:>12.4}",
+        "max", before.max_mm, after.max_mm
+    )?;
+    writeln!(
+        s,
+        "  {:>6} {:>12.4} {:>12.4}",
+        "RMS", before.rms_mm, after.rms_mm
+    )
+}
+
+/// An SVG plot of per-pose errors before and after (mm), one point per pose.
+pub fn svg(title: &str, before_mm: &[f64], after_mm: &[f64]) -> String {
+    const W: f64 = 800.0;
+    const H: f64 = 420.0;
+    const L: f64 = 70.0; // left margin
+    const R: f64 = 20.0;
+    const T: f64 = 40.0;
+    const B: f64 = 50.0;
+    let n = before_mm.len().max(after_mm.len()).max(1);
+    let top = before_mm
+        .iter()
+        .chain(after_mm)
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let (step, y_max) = nice_axis(top);
+    let x_of = |i: usize| L + (W - L - R) * (i as f64 + 0.5) / n as f64;
+    let y_of = |v: f64| H - B - (H - T - B) * (v / y_max).clamp(0.0, 1.0);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="{W}" height="{H}" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        W / 2.0,
+        escape(title)
+    );
+    // Axes, y ticks and grid.
+    let _ = writeln!(
+        s,
+        r#"<path d="M{L} {T} V{} H{}" stroke="black" fill="none"/>"#,
+        H - B,
+        W - R
+    );
+    let mut v = 0.0;
+    while v <= y_max * (1.0 + 1e-9) {
+        let y = y_of(v);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{L}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
+            W - R,
+            L - 6.0,
+            y + 4.0,
+            trim(v)
+        );
+        v += step;
+    }
+    let x_step = (n / 10).max(1);
+    for i in (0..n).step_by(x_step) {
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#,
+            x_of(i),
+            H - B + 16.0,
+            i + 1
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">pose</text>"#,
+        (L + W - R) / 2.0,
+        H - 12.0
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">error (mm)</text>"#,
+        (T + H - B) / 2.0,
+        (T + H - B) / 2.0
+    );
+    for (values, colour, name, dy) in [
+        (before_mm, "#c0392b", "before (nominal)", 0.0),
+        (after_mm, "#2471a3", "after (identified)", 18.0),
+    ] {
+        let pts: Vec<String> = values
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .map(|(i, v)| format!("{:.1},{:.1}", x_of(i), y_of(*v)))
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.5"/>"#,
+            pts.join(" ")
+        );
+        for p in &pts {
+            if let Some((x, y)) = p.split_once(',') {
+                let _ = writeln!(s, r#"<circle cx="{x}" cy="{y}" r="2.5" fill="{colour}"/>"#);
+            }
+        }
+        let ly = T + 6.0 + dy;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{colour}" stroke-width="3"/><text x="{}" y="{}">{name}</text>"#,
+            W - R - 170.0,
+            W - R - 145.0,
+            W - R - 140.0,
+            ly + 4.0
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// A tick step of 1, 2 or 5 × 10^k and the axis top it gives for data up to `top`.
+fn nice_axis(top: f64) -> (f64, f64) {
+    if top.is_nan() || top <= 0.0 {
+        return (0.2, 1.0);
+    }
+    let raw = top / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    (step, (top / step).ceil() * step)
+}
+
+fn trim(v: f64) -> String {
+    let s = format!("{v:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plot_has_both_series_and_a_nice_axis() {
+        let svg = svg("errors <test>", &[0.3, 0.45, 0.38], &[0.01, 0.02, 0.015]);
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert_eq!(svg.matches("<polyline").count(), 2);
+        assert_eq!(svg.matches("<circle").count(), 6);
+        assert!(svg.contains("errors &lt;test&gt;"));
+        assert_eq!(nice_axis(0.45), (0.1, 0.5));
+        assert_eq!(nice_axis(7.0), (2.0, 8.0));
+    }
+}

@@ -1,0 +1,116 @@
+//! Synthetic measurements from a "true" model: what a tracker or a draw-wire would read at
+//! the given joints, with Gaussian noise. `abscomp simulate` and the daemon's mock
+//! controller both call these.
+
+use nalgebra::Vector3;
+
+use super::measurements::{Kind, Measurement, MeasurementSet, Observed};
+use crate::config::Anchor;
+use crate::kinematics::{deg_to_rad, Kinematics};
+use crate::sim::Tracker;
+
+/// Anchor used when simulating distances from a parameter file without an `[anchor]`
+/// section: beside and above the IRB 120, inside a draw-wire's reach of its workspace, mm.
+pub const DEFAULT_ANCHOR: Anchor = Anchor {
+    x_mm: 300.0,
+    y_mm: -600.0,
+    z_mm: 400.0,
+    length_offset_mm: 0.0,
+};
+
+/// The point a tracker reads at each pose of `poses_deg` (degrees): the true measured point
+/// of `truth` in {m} plus the tracker's noise on each axis.
+pub fn simulate_points(
+    truth: &Kinematics,
+    poses_deg: &[[f64; 6]],
+    tracker: &mut Tracker,
+) -> MeasurementSet {
+    let rows = poses_deg
+        .iter()
+        .map(|q| {
+            let p = tracker.measure(&truth.point(&deg_to_rad(q)));
+            Measurement {
+                line: 0,
+                q_deg: *q,
+                observed: Observed::Point([p.x, p.y, p.z]),
+            }
+        })
+        .collect();
+    MeasurementSet::new(Kind::Points, rows)
+}
+
+/// The length a draw-wire reads at each pose: `|P(q) − anchor| + length_offset`, plus
+/// Gaussian noise of the tracker's σ (mm) on the length.
+pub fn simulate_distances(
+    truth: &Kinematics,
+    poses_deg: &[[f64; 6]],
+    anchor: &Anchor,
+    tracker: &mut Tracker,
+) -> MeasurementSet {
+    let a = Vector3::new(anchor.x_mm, anchor.y_mm, anchor.z_mm);
+    let rows = poses_deg
+        .iter()
+        .map(|q| {
+            let l = (truth.point(&deg_to_rad(q)) - a).norm() + anchor.length_offset_mm;
+            let noise = if tracker.sigma_mm == 0.0 {
+                0.0
+            } else {
+                tracker.rng.gaussian() * tracker.sigma_mm
+            };
+            Measurement {
+                line: 0,
+                q_deg: *q,
+                observed: Observed::Length(l + noise),
+            }
+        })
+        .collect();
+    MeasurementSet::new(Kind::Distances, rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{ErrorParams, RobotModel};
+
+    #[test]
+    fn noise_free_points_are_the_true_model_and_noise_has_its_sigma() {
+        let truth = Kinematics::new(
+            &RobotModel::irb120(),
+            &ErrorParams::paper_table_ii(),
+            [0.0, 0.0, 17.8],
+        );
+        let poses = vec![[10.0, 20.0, 30.0, 40.0, 50.0, 60.0]; 4000];
+        let exact = simulate_points(&truth, &poses[..1], &mut Tracker::new(0.0, 1));
+        let p = truth.point(&deg_to_rad(&poses[0]));
+        assert_eq!(exact.rows[0].observed, Observed::Point([p.x, p.y, p.z]));
+        let noisy = simulate_points(&truth, &poses, &mut Tracker::new(0.01, 1));
+        let var: f64 = noisy
+            .rows
+            .iter()
+            .map(|m| match m.observed {
+                Observed::Point(o) => (Vector3::from(o) - p).norm_squared() / 3.0,
+                Observed::Length(_) => f64::NAN,
+            })
+            .sum::<f64>()
+            / poses.len() as f64;
+        assert!((var.sqrt() - 0.01).abs() < 0.0005, "σ = {}", var.sqrt());
+    }
+
+    #[test]
+    fn distances_measure_from_the_anchor_plus_the_offset() {
+        let truth = Kinematics::nominal(&RobotModel::irb120(), [0.0; 3]);
+        let anchor = Anchor {
+            x_mm: 374.0,
+            y_mm: 0.0,
+            z_mm: 0.0,
+            length_offset_mm: 5.0,
+        };
+        let s = simulate_distances(&truth, &[[0.0; 6]], &anchor, &mut Tracker::new(0.0, 3));
+        // At q = 0 the flange is at (374, 0, 630).
+        assert_eq!(s.kind, Kind::Distances);
+        match s.rows[0].observed {
+            Observed::Length(l) => assert!((l - 635.0).abs() < 1e-9, "{l}"),
+            Observed::Point(_) => panic!("a distance set holds lengths"),
+        }
+    }
+}

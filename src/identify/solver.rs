@@ -1,0 +1,206 @@
+//! The nonlinear least-squares solve, restricted to the identifiable subspace.
+//!
+//! The data determine only the directions outside the null space of the scaled Jacobian.
+//! The unknowns are written `x = x₀ + P·y` with `P` a basis of the deviations that have no
+//! component along the unseen directions in the weighted metric `‖W⁻¹(x − x₀)‖`: whatever
+//! the data cannot see stays at the prior `x₀` in the minimum-norm sense. With the tool
+//! given, `W` is the natural scale (a tool offset costs as much as the same length in
+//! `d_6`), so no link parameter can absorb a tool offset it shares a direction with; with
+//! `--free-tool`, and always for the anchor and length offset, the weight is
+//! [`FREE_WEIGHT`]: those unknowns take up the ambiguous directions instead.
+//!
+//! The reduced problem in `y` has full column rank and is solved by Levenberg–Marquardt
+//! (the `levenberg-marquardt` crate, a port of MINPACK's `lmder`), iterated to
+//! convergence from the prior.
+
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
+use nalgebra::{DMatrix, DVector, Dyn, Owned};
+
+use super::model::MeasurementModel;
+
+/// Metric weight of an unknown with no prior (free tool, anchor, length offset), relative
+/// to the natural scale: moving it costs 1e-8 of a constrained unknown in the norm.
+pub const FREE_WEIGHT: f64 = 1e4;
+
+/// Why the solve failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// The iteration stopped without converging.
+    #[error("the least-squares fit did not converge: {reason} after {evaluations} evaluations (residual RMS {rms_mm:.4} mm)")]
+    NotConverged {
+        /// What the solver reported.
+        reason: String,
+        /// Residual evaluations used.
+        evaluations: usize,
+        /// RMS of the residuals where it stopped, mm.
+        rms_mm: f64,
+    },
+    /// The basis of the identifiable subspace could not be built.
+    #[error("the identifiable subspace is empty or degenerate")]
+    EmptySubspace,
+}
+
+/// A converged fit.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// All unknowns at the solution.
+    pub x: DVector<f64>,
+    /// Residuals there, `predicted − measured`, mm.
+    pub residuals: DVector<f64>,
+    /// The coordinates `y` of `x − x₀` in the basis `P`.
+    pub y: DVector<f64>,
+    /// Residual evaluations used.
+    pub evaluations: usize,
+}
+
+/// A basis `P` (physical units, `n × (n − k)`) of the deviations from the prior that are
+/// orthogonal to the null directions `null_physical` in the metric `‖W⁻¹δ‖`; its columns
+/// are orthonormal once divided by the natural `scales`.
+pub fn subspace_basis(
+    null_physical: &DMatrix<f64>,
+    weights: &DVector<f64>,
+    scales: &DVector<f64>,
+) -> Result<DMatrix<f64>, SolveError> {
+    let n = weights.len();
+    let k = null_physical.ncols();
+    if k >= n {
+        return Err(SolveError::EmptySubspace);
+    }
+    let mut m = null_physical.clone();
+    for r in 0..n {
+        let w = weights[r];
+        m.row_mut(r).unscale_mut(w);
+    }
+    // The complement of range(M): eigenvectors of I − Q Qᵀ with eigenvalue 1.
+    let complement = if k == 0 {
+        DMatrix::identity(n, n)
+    } else {
+        let q = m.qr().q();
+        let proj = DMatrix::<f64>::identity(n, n) - &q * q.transpose();
+        let eig = proj.symmetric_eigen();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+        DMatrix::from_fn(n, n - k, |r, c| eig.eigenvectors[(r, order[c])])
+    };
+    // δ = W·B, then orthonormal in the natural metric: P = D·orth(D⁻¹·W·B).
+    let mut b = complement;
+    for r in 0..n {
+        let f = weights[r] / scales[r];
+        b.row_mut(r).scale_mut(f);
+    }
+    if b.iter().any(|v| !v.is_finite()) {
+        return Err(SolveError::EmptySubspace);
+    }
+    let mut p = b.qr().q();
+    for r in 0..n {
+        let s = scales[r];
+        p.row_mut(r).scale_mut(s);
+    }
+    Ok(p)
+}
+
+/// The reduced problem `y ↦ r(x₀ + P·y)` for the LM solver.
+struct Reduced<'m, 'r> {
+    model: &'m MeasurementModel<'r>,
+    x0: &'m DVector<f64>,
+    basis: &'m DMatrix<f64>,
+    y: DVector<f64>,
+}
+
+impl Reduced<'_, '_> {
+    fn x(&self) -> DVector<f64> {
+        self.x0 + self.basis * &self.y
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Reduced<'_, '_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, y: &DVector<f64>) {
+        self.y.copy_from(y);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.y.clone()
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let r = self.model.residuals(&self.x());
+        r.iter().all(|v| v.is_finite()).then_some(r)
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let (_, j) = self.model.residuals_and_jacobian(&self.x());
+        let jy = j * self.basis;
+        jy.iter().all(|v| v.is_finite()).then_some(jy)
+    }
+}
+
+/// Solves `min ‖r(x₀ + P·y)‖²` over `y` from `y = 0`, to convergence.
+pub fn solve(
+    model: &MeasurementModel<'_>,
+    x0: &DVector<f64>,
+    basis: &DMatrix<f64>,
+) -> Result<Solution, SolveError> {
+    if basis.ncols() == 0 {
+        return Err(SolveError::EmptySubspace);
+    }
+    let problem = Reduced {
+        model,
+        x0,
+        basis,
+        y: DVector::zeros(basis.ncols()),
+    };
+    let (done, report) = LevenbergMarquardt::new().minimize(problem);
+    let x = done.x();
+    let residuals = model.residuals(&x);
+    let rms_mm = rms(&residuals);
+    let converged = report.termination.was_successful()
+        || matches!(
+            report.termination,
+            TerminationReason::NoImprovementPossible(_)
+        );
+    if !converged || !rms_mm.is_finite() {
+        return Err(SolveError::NotConverged {
+            reason: format!("{:?}", report.termination),
+            evaluations: report.number_of_evaluations,
+            rms_mm,
+        });
+    }
+    Ok(Solution {
+        x,
+        residuals,
+        y: done.y,
+        evaluations: report.number_of_evaluations,
+    })
+}
+
+/// Root mean square of a vector (0 for an empty one).
+pub fn rms(v: &DVector<f64>) -> f64 {
+    if v.is_empty() {
+        0.0
+    } else {
+        (v.norm_squared() / v.len() as f64).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_basis_avoids_the_null_direction_in_the_weighted_metric() {
+        // Two unknowns with one null direction (1, −1): the prior-weighted basis moves both
+        // equally; a free second unknown takes nearly all of it.
+        let null = DMatrix::from_column_slice(2, 1, &[1.0, -1.0]);
+        let scales = DVector::from_element(2, 1.0);
+        let even = subspace_basis(&null, &DVector::from_element(2, 1.0), &scales).unwrap();
+        assert!((even[(0, 0)] - even[(1, 0)]).abs() < 1e-12, "{even}");
+        let free =
+            subspace_basis(&null, &DVector::from_vec(vec![1.0, FREE_WEIGHT]), &scales).unwrap();
+        assert!(free[(0, 0)].abs() < 1e-6 * free[(1, 0)].abs(), "{free}");
+        assert!(subspace_basis(&DMatrix::identity(2, 2), &scales, &scales).is_err());
+    }
+}

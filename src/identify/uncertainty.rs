@@ -1,0 +1,106 @@
+//! Uncertainty of an identification: the measurement noise estimated from the residuals,
+//! a standard deviation for every unknown, and the pairs that move together.
+//!
+//! With the fit written `x = x₀ + P·y`, `Cov(y) = σ̂²·(J_yᵀJ_y)⁻¹` where `J_y = J·P` and
+//! `σ̂² = ‖r‖²/(m − r)` (m residual rows, r identifiable combinations), and
+//! `Cov(x) = P·Cov(y)·Pᵀ`. For unknowns in a redundancy group the deviation is that of the
+//! minimum-norm split: their sum is what the data know.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::identifiability::Redundancy;
+
+/// Correlations above this (in absolute value) are reported.
+pub const CORRELATION_WARNING: f64 = 0.95;
+
+/// The uncertainty of one fit.
+#[derive(Clone, Debug)]
+pub struct Uncertainty {
+    /// Estimated measurement noise, mm (per axis for points, on L for distances).
+    pub noise_sigma_mm: f64,
+    /// Degrees of freedom of that estimate, `m − r`.
+    pub dof: usize,
+    /// Standard deviation of each unknown (mm or rad).
+    pub std: Vec<f64>,
+    /// Covariance of the unknowns (physical units).
+    pub covariance: DMatrix<f64>,
+    /// Pairs `(i, j, ρ)` with `|ρ| >` [`CORRELATION_WARNING`], outside any one redundancy
+    /// group (inside a group the split is fixed by convention, so ρ = ±1 says nothing).
+    pub correlated: Vec<(usize, usize, f64)>,
+}
+
+/// Estimates the uncertainty from the physical Jacobian `j` at the solution, the subspace
+/// basis `basis` and the residuals.
+pub fn estimate(
+    j: &DMatrix<f64>,
+    basis: &DMatrix<f64>,
+    residuals: &DVector<f64>,
+    redundancies: &[Redundancy],
+) -> Option<Uncertainty> {
+    let m = residuals.len();
+    let r = basis.ncols();
+    let dof = m.checked_sub(r).filter(|d| *d > 0)?;
+    let noise_sigma_mm = (residuals.norm_squared() / dof as f64).sqrt();
+    let jy = j * basis;
+    let rmat = jy.qr().r();
+    let rinv = rmat.solve_upper_triangular(&DMatrix::identity(r, r))?;
+    let cov_y = &rinv * rinv.transpose() * (noise_sigma_mm * noise_sigma_mm);
+    let covariance = basis * cov_y * basis.transpose();
+    if covariance.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let n = covariance.nrows();
+    let std: Vec<f64> = (0..n).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
+    let same_group = |a: usize, b: usize| {
+        redundancies
+            .iter()
+            .any(|g| g.members.contains(&a) && g.members.contains(&b))
+    };
+    let mut correlated = Vec::new();
+    for a in 0..n {
+        for b in (a + 1)..n {
+            let d = std[a] * std[b];
+            if d <= 0.0 || same_group(a, b) {
+                continue;
+            }
+            let rho = covariance[(a, b)] / d;
+            if rho.abs() > CORRELATION_WARNING {
+                correlated.push((a, b, rho));
+            }
+        }
+    }
+    Some(Uncertainty {
+        noise_sigma_mm,
+        dof,
+        std,
+        covariance,
+        correlated,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_straight_line_fit_gives_the_textbook_deviations() {
+        // y = a + b·t at t = 0..4 with residuals ±0.1: σ̂² = Σr²/(5−2).
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let j = DMatrix::from_fn(5, 2, |i, c| if c == 0 { 1.0 } else { t[i] });
+        let r = DVector::from_vec(vec![0.1, -0.1, 0.1, -0.1, 0.1]);
+        let u = estimate(&j, &DMatrix::identity(2, 2), &r, &[]).unwrap();
+        let s2: f64 = 0.05 / 3.0;
+        assert!((u.noise_sigma_mm - s2.sqrt()).abs() < 1e-12);
+        // Var(b) = σ²/Σ(t − t̄)² = σ²/10.
+        assert!((u.std[1] - (s2 / 10.0).sqrt()).abs() < 1e-12);
+        assert_eq!(u.dof, 3);
+        // a and b are correlated at −√(2/3)... below 0.95: no warning.
+        assert!(u.correlated.is_empty());
+    }
+
+    #[test]
+    fn no_redundant_rows_means_no_estimate() {
+        let j = DMatrix::identity(2, 2);
+        assert!(estimate(&j, &DMatrix::identity(2, 2), &DVector::zeros(2), &[]).is_none());
+    }
+}
