@@ -14,6 +14,7 @@
 //! - [`outliers`]: the robust (MAD) outlier rule.
 //! - [`pipeline`]: [`identify`], everything above in order, and the parameter file it makes.
 //! - [`validate`]: errors on a second measurement set before and after compensation.
+//! - [`tool_offset`]: the tool offset from joint-5 rotations (paper, equation 16).
 //! - [`plan`]: which poses to measure (greedy exchange maximising O1 or O4).
 //! - [`simulate`]: synthetic measurements from a true model.
 //! - [`report`]: the text report and the SVG plot.
@@ -31,6 +32,7 @@ pub mod plan;
 pub mod report;
 pub mod simulate;
 pub mod solver;
+pub mod tool_offset;
 pub mod uncertainty;
 pub mod validate;
 
