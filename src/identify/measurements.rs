@@ -195,13 +195,14 @@ impl MeasurementSet {
                 })
             }
         };
+        let lines = LineIndex::new(bytes);
         let mut rows = Vec::new();
         let mut bad = Vec::new();
         for rec in rdr.records() {
             let rec = match rec {
                 Ok(r) => r,
                 Err(e) => {
-                    let line = e.position().map(|p| p.line()).unwrap_or(0);
+                    let line = e.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
                     bad.push(BadRow {
                         line,
                         message: format!("unreadable CSV row: {e}"),
@@ -209,7 +210,7 @@ impl MeasurementSet {
                     continue;
                 }
             };
-            let line = rec.position().map(|p| p.line()).unwrap_or(0);
+            let line = rec.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
             match parse_row(&rec, &q_cols, &value_cols, kind, robot) {
                 Ok((q_deg, observed)) => rows.push(Measurement {
                     line,
@@ -260,6 +261,36 @@ impl MeasurementSet {
                 .map(|(_, m)| *m)
                 .collect(),
         }
+    }
+}
+
+/// Line numbers from byte offsets. The csv crate's own line count lags by one after a CRLF
+/// line end (the `\n` of `\r\n` is counted only once the next record has begun), so a
+/// file with Windows line ends would be reported one line early.
+struct LineIndex<'a> {
+    bytes: &'a [u8],
+    /// Byte offset where each line starts.
+    starts: Vec<u64>,
+}
+
+impl<'a> LineIndex<'a> {
+    fn new(bytes: &'a [u8]) -> LineIndex<'a> {
+        let mut starts = vec![0u64];
+        for (i, b) in bytes.iter().enumerate() {
+            let ends_line = *b == b'\n' || (*b == b'\r' && bytes.get(i + 1) != Some(&b'\n'));
+            if ends_line {
+                starts.push(i as u64 + 1);
+            }
+        }
+        LineIndex { bytes, starts }
+    }
+
+    /// The 1-based line of the first character at or after `byte` that is not a line end.
+    fn line_of(&self, mut byte: u64) -> u64 {
+        while let Some(b'\r' | b'\n') = usize::try_from(byte).ok().and_then(|i| self.bytes.get(i)) {
+            byte += 1;
+        }
+        self.starts.partition_point(|s| *s <= byte) as u64
     }
 }
 
@@ -353,6 +384,20 @@ mod tests {
         assert!(text.contains("line 4: x = `NaN` is not finite"), "{text}");
         assert!(text.contains("line 5: q3 = 95° is outside"), "{text}");
         assert!(text.contains("line 6: z is missing"), "{text}");
+    }
+
+    #[test]
+    fn line_numbers_are_right_with_windows_and_mixed_line_ends() {
+        let e =
+            parse(b"q1,q2,q3,q4,q5,q6,L\n0,0,0,0,30,0,5\r\n0,0,0,0,30,0,6\r\n0,0,0,0,30,0,x\r\n")
+                .unwrap_err();
+        let MeasurementError::BadRows { rows } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!(rows[0].line, 4, "{e}");
+        let s = parse(b"q1,q2,q3,q4,q5,q6,L\r\n0,0,0,0,30,0,5\r\n0,0,0,0,30,0,6\r\n").unwrap();
+        let lines: Vec<u64> = s.rows.iter().map(|r| r.line).collect();
+        assert_eq!(lines, [2, 3]);
     }
 
     #[test]
