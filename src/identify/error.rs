@@ -35,6 +35,16 @@ pub enum IdentifyError {
         /// The directions this data set misses beyond the model's own redundancies.
         unseen: String,
     },
+    /// An identified direction is too uncertain to trust.
+    #[error("the poses cannot support identification: the data do not determine {direction} (standard deviation {std:.3} in scaled units, limit {limit}: 1 mm, or 2 mrad for an angle): poses too few or too similar, or the model does not fit the data")]
+    Undetermined {
+        /// Its standard deviation, scaled units.
+        std: f64,
+        /// The limit.
+        limit: f64,
+        /// The direction, by its largest components.
+        direction: String,
+    },
     /// The identifiability analysis failed.
     #[error(transparent)]
     Analysis(#[from] AnalysisError),

@@ -40,6 +40,9 @@ use crate::sim::Rng;
 pub const DEFAULT_MAX_TOOL_SHIFT_MM: f64 = 1.0;
 /// Residual rows required beyond the structural rank, so the noise can be estimated.
 pub const MIN_REDUNDANT_ROWS: usize = 6;
+/// Largest allowed standard deviation of an identified direction, natural scaled units: 1 mm
+/// for a length, 2 mrad for an angle. Beyond it the data do not determine the direction.
+pub const MAX_DIRECTION_STD: f64 = 1.0;
 /// Poses of the well-spread reference set that gives the structural rank.
 const STRUCTURAL_POSES: usize = 60;
 /// Seed of that reference set: fixed, so the same data always get the same verdict.
@@ -60,9 +63,11 @@ pub struct IdentifyOptions {
     pub outliers: OutlierPolicy,
     /// Outlier threshold in robust standard deviations.
     pub outlier_k: f64,
-    /// Refuse errors beyond the parameter file's plausibility limits (5 mm, 0.05 rad). Turn
-    /// it off only to study a fit: the parameter-file loader refuses such values anyway.
-    pub check_plausible: bool,
+    /// Refuse a fit the data cannot vouch for: an identified direction with a standard
+    /// deviation above [`MAX_DIRECTION_STD`], or errors beyond the parameter file's
+    /// plausibility limits (5 mm, 0.05 rad). Turn it off only to study a data set: such a
+    /// file must not reach a robot, and the parameter-file loader refuses the second kind.
+    pub trust_checks: bool,
 }
 
 impl IdentifyOptions {
@@ -75,7 +80,7 @@ impl IdentifyOptions {
             rank_tolerance: DEFAULT_RANK_TOLERANCE,
             outliers: OutlierPolicy::Refuse,
             outlier_k: DEFAULT_OUTLIER_K,
-            check_plausible: true,
+            trust_checks: true,
         }
     }
 
@@ -107,7 +112,8 @@ pub struct Identified {
     pub free_tool: bool,
     /// The fitted anchor and length offset (distances).
     pub anchor: Option<Anchor>,
-    /// The anchor and offset fitted to the nominal model (distances): the "before" baseline.
+    /// The anchor and offset fitted to the nominal model with the tool prior (distances):
+    /// the "before" baseline.
     pub nominal_anchor: Option<Anchor>,
     /// Identifiability at the start point, for the rows used.
     pub analysis: Identifiability,
@@ -127,7 +133,7 @@ pub struct Identified {
     pub poses_used: usize,
     /// RMS of the final fit's residual components, mm.
     pub residual_rms_mm: f64,
-    /// Per-pose error of every input row with the nominal model, mm.
+    /// Per-pose error of every input row with the nominal model and the tool prior, mm.
     pub fit_before_mm: Vec<f64>,
     /// Per-pose error of every input row with the identified model, mm.
     pub fit_after_mm: Vec<f64>,
@@ -203,6 +209,22 @@ pub fn identify(
 
     let x = fit.x.clone();
     let tool_mm = tool_of(&x);
+    let uncertainty = estimate(
+        &fit.jacobian,
+        &fit.basis,
+        &fit.residuals,
+        &fit.analysis.redundancies,
+    )
+    .ok_or(IdentifyError::NoUncertainty)?;
+    if opts.trust_checks
+        && (uncertainty.weakest_std.is_nan() || uncertainty.weakest_std > MAX_DIRECTION_STD)
+    {
+        return Err(IdentifyError::Undetermined {
+            std: uncertainty.weakest_std,
+            limit: MAX_DIRECTION_STD,
+            direction: describe_direction(&uncertainty.weakest_direction, &names, kind),
+        });
+    }
     let mut warnings = Vec::new();
     if !opts.free_tool {
         let shift_mm = (Vector3::from(tool_mm) - Vector3::from(opts.tool_mm)).norm();
@@ -222,16 +244,9 @@ pub fn identify(
                 .to_string(),
         );
     }
-    if opts.check_plausible {
+    if opts.trust_checks {
         check_plausible(&x, &names)?;
     }
-    let uncertainty = estimate(
-        &fit.jacobian,
-        &fit.basis,
-        &fit.residuals,
-        &fit.analysis.redundancies,
-    )
-    .ok_or(IdentifyError::NoUncertainty)?;
     for &(a, b, rho) in &uncertainty.correlated {
         warnings.push(format!(
             "{} and {} are correlated (rho = {rho:+.3}): the data barely separate them",
@@ -247,12 +262,13 @@ pub fn identify(
         ));
     }
 
-    // The "before" baseline: the nominal model with the identified tool (and, for
-    // distances, its own anchor fit).
-    let mut x_nominal = unknowns(&ErrorParams::zero(), tool_mm, None);
+    // The "before" baseline: the nominal model with the tool as it was known before the
+    // identification (the prior, or the start value of a free tool), and for distances
+    // its own anchor fit.
+    let mut x_nominal = unknowns(&ErrorParams::zero(), opts.tool_mm, None);
     let mut nominal_anchor = None;
     if kind == Kind::Distances {
-        let base = fit_anchor(&all, &ErrorParams::zero(), tool_mm)?;
+        let base = fit_anchor(&all, &ErrorParams::zero(), opts.tool_mm)?;
         nominal_anchor = anchor_of(&base).map(to_anchor);
         x_nominal = base;
     }
@@ -480,6 +496,27 @@ fn fit_rows(
         jacobian,
         evaluations: sol.evaluations,
     })
+}
+
+/// The largest components of a direction (physical units), scaled: `0.71·d_5 − 0.52·a_4 …`.
+fn describe_direction(v: &DVector<f64>, names: &[&str], kind: Kind) -> String {
+    let s = natural_scales(kind);
+    let scaled: Vec<(usize, f64)> = (0..v.len()).map(|i| (i, v[i] / s[i])).collect();
+    let norm = scaled
+        .iter()
+        .map(|(_, x)| x * x)
+        .sum::<f64>()
+        .sqrt()
+        .max(1e-300);
+    let mut parts: Vec<(usize, f64)> = scaled.into_iter().map(|(i, x)| (i, x / norm)).collect();
+    parts.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    parts
+        .iter()
+        .take(4)
+        .filter(|(_, x)| x.abs() > 0.05)
+        .map(|(i, x)| format!("{x:+.2}*{}", names.get(*i).copied().unwrap_or("?")))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Refuses errors beyond the parameter file's plausibility limits.

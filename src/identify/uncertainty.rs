@@ -27,6 +27,11 @@ pub struct Uncertainty {
     /// Pairs `(i, j, ρ)` with `|ρ| >` [`CORRELATION_WARNING`], outside any one redundancy
     /// group (inside a group the split is fixed by convention, so ρ = ±1 says nothing).
     pub correlated: Vec<(usize, usize, f64)>,
+    /// Standard deviation along the least determined identified direction, in natural
+    /// scaled units (mm, or rad × [`super::model::CHAR_LENGTH_MM`]).
+    pub weakest_std: f64,
+    /// That direction, in physical units (unit length once divided by the scales).
+    pub weakest_direction: DVector<f64>,
 }
 
 /// Estimates the uncertainty from the physical Jacobian `j` at the solution, the subspace
@@ -45,6 +50,10 @@ pub fn estimate(
     let rmat = jy.qr().r();
     let rinv = rmat.solve_upper_triangular(&DMatrix::identity(r, r))?;
     let cov_y = &rinv * rinv.transpose() * (noise_sigma_mm * noise_sigma_mm);
+    let eig = cov_y.clone().symmetric_eigen();
+    let k = eig.eigenvalues.imax();
+    let weakest_std = eig.eigenvalues[k].max(0.0).sqrt();
+    let weakest_direction = basis * eig.eigenvectors.column(k);
     let covariance = basis * cov_y * basis.transpose();
     if covariance.iter().any(|v| !v.is_finite()) {
         return None;
@@ -75,6 +84,8 @@ pub fn estimate(
         std,
         covariance,
         correlated,
+        weakest_std,
+        weakest_direction,
     })
 }
 
@@ -94,6 +105,8 @@ mod tests {
         // Var(b) = σ²/Σ(t − t̄)² = σ²/10.
         assert!((u.std[1] - (s2 / 10.0).sqrt()).abs() < 1e-12);
         assert_eq!(u.dof, 3);
+        // The slope is the better determined of the two: the weakest is mostly the offset.
+        assert!(u.weakest_std >= u.std[0] && u.weakest_direction[0].abs() > 0.8);
         // a and b are correlated at −√(2/3)... below 0.95: no warning.
         assert!(u.correlated.is_empty());
     }

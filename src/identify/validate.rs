@@ -1,8 +1,8 @@
 //! Validation on a second measurement set, the way the paper's Table VIII reports it.
 //!
-//! - **Before** is the measurement minus the nominal model (with the identified tool, and
-//!   for distances the anchor fitted to the nominal model): what the robot does without
-//!   compensation.
+//! - **Before** is the measurement minus the nominal model (with the tool prior, or the
+//!   start value of a free tool, and for distances the anchor fitted to the nominal model):
+//!   what the robot does without compensation.
 //! - **After** is the measurement minus the identified model's prediction at the measured
 //!   joints. Compensation makes the identified model reach the nominal target, so what
 //!   remains at the target is exactly this prediction error.
@@ -84,7 +84,7 @@ pub fn validate(
     let model = MeasurementModel::new(robot, set);
     let nominal = unknowns(
         &ErrorParams::zero(),
-        identified.tool_mm,
+        identified.tool_prior_mm,
         identified
             .nominal_anchor
             .map(|a| ([a.x_mm, a.y_mm, a.z_mm], a.length_offset_mm)),
