@@ -6,7 +6,11 @@ use std::process::ExitCode;
 
 mod compensate;
 mod fk;
+mod identify;
 pub mod io;
+mod plan;
+mod simulate;
+mod tool_offset;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -22,6 +26,14 @@ enum Command {
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
     Compensate(compensate::Args),
+    /// Identify the errors from measurements: writes a parameter file and prints a report.
+    Identify(identify::Args),
+    /// The tool offset from joint-5 rotations (paper, equation 16).
+    ToolOffset(tool_offset::Args),
+    /// Plan which poses to measure: joint CSV on stdout, observability on stderr.
+    Plan(plan::Args),
+    /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
+    Simulate(simulate::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -30,6 +42,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::ToolOffset(a) => tool_offset::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(code) => code,

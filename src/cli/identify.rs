@@ -1,0 +1,146 @@
+//! `abscomp identify`: measurements in, a parameter file and a report out.
+
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use abscomp::config::sha256_hex;
+use abscomp::identify::identifiability::DEFAULT_RANK_TOLERANCE;
+use abscomp::identify::outliers::{OutlierPolicy, DEFAULT_OUTLIER_K};
+use abscomp::identify::output::{now_rfc3339, write_atomic, write_param_file};
+use abscomp::identify::pipeline::DEFAULT_MAX_TOOL_SHIFT_MM;
+use abscomp::identify::{identify, report, validate, IdentifyOptions, MeasurementSet, Provenance};
+use abscomp::kinematics::RobotModel;
+
+use super::io::load_robot;
+
+/// Arguments of `abscomp identify`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Measurement CSV: q1..q6 (deg) with x,y,z (points, mm) or L (distances, mm).
+    #[arg(long)]
+    measurements: PathBuf,
+    /// Tool prior X,Y,Z (mm, flange frame), e.g. from `abscomp tool-offset`; default the
+    /// robot file's tool, else 0.
+    #[arg(long, value_parser = parse_xyz, conflicts_with = "free_tool", allow_hyphen_values = true)]
+    tool: Option<[f64; 3]>,
+    /// Fit the tool freely (no prior); its split with d_6/theta_6 is then arbitrary.
+    #[arg(long)]
+    free_tool: bool,
+    /// Robot file (TOML); default the built-in ABB IRB 120.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// A second measurement set to report errors before and after compensation on.
+    #[arg(long)]
+    validate: Option<PathBuf>,
+    /// Where to write the identified parameter file (only when identification succeeds).
+    #[arg(long)]
+    out: PathBuf,
+    /// Draw the per-pose errors before and after into this SVG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// What to do with outlier rows: refuse (default), refit without them, or keep them
+    /// (listed in the report).
+    #[arg(long, default_value = "refuse")]
+    outliers: OutlierPolicy,
+    /// Outlier threshold, in robust standard deviations (1.4826 × MAD).
+    #[arg(long, default_value_t = DEFAULT_OUTLIER_K)]
+    outlier_k: f64,
+    /// Largest allowed move of the identified tool from its prior, mm.
+    #[arg(long, default_value_t = DEFAULT_MAX_TOOL_SHIFT_MM)]
+    max_tool_shift_mm: f64,
+    /// Relative singular-value threshold of the rank.
+    #[arg(long, default_value_t = DEFAULT_RANK_TOLERANCE)]
+    rank_tol: f64,
+}
+
+/// `X,Y,Z` in mm.
+pub fn parse_xyz(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z in mm, got `{text}`"));
+    }
+    let mut v = [0.0; 3];
+    for (k, p) in parts.iter().enumerate() {
+        v[k] = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{p}` is not a finite number of mm"))?;
+    }
+    Ok(v)
+}
+
+/// Reads and parses a measurement file, naming it in errors; returns its bytes' checksum too.
+pub fn read_measurements(path: &Path, robot: &RobotModel) -> Result<(MeasurementSet, String)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let set = MeasurementSet::parse(&bytes, robot)
+        .with_context(|| format!("measurement file {}", path.display()))?;
+    Ok((set, sha256_hex(&bytes)))
+}
+
+/// Identifies, prints the report, writes the plot and then the parameter file.
+pub fn run(args: Args) -> Result<ExitCode> {
+    anyhow::ensure!(
+        args.outlier_k.is_finite() && args.outlier_k > 0.0,
+        "--outlier-k must be a positive number, got {}",
+        args.outlier_k
+    );
+    anyhow::ensure!(
+        args.max_tool_shift_mm.is_finite() && args.max_tool_shift_mm >= 0.0,
+        "--max-tool-shift-mm must be a non-negative number of mm, got {}",
+        args.max_tool_shift_mm
+    );
+    anyhow::ensure!(
+        args.rank_tol.is_finite() && args.rank_tol > 0.0 && args.rank_tol < 1.0,
+        "--rank-tol must lie in (0, 1), got {}",
+        args.rank_tol
+    );
+    let robot = load_robot(args.robot.as_deref())?;
+    let (set, sha) = read_measurements(&args.measurements, &robot)?;
+    let validation_set = match &args.validate {
+        Some(p) => Some(read_measurements(p, &robot)?.0),
+        None => None,
+    };
+    let tool = args.tool.unwrap_or(robot.default_tool_mm);
+    let mut opts = if args.free_tool {
+        IdentifyOptions::free_tool(tool)
+    } else {
+        IdentifyOptions::with_tool(tool)
+    };
+    opts.outliers = args.outliers;
+    opts.outlier_k = args.outlier_k;
+    opts.max_tool_shift_mm = args.max_tool_shift_mm;
+    opts.rank_tolerance = args.rank_tol;
+    let id = identify(&robot, &set, &opts)
+        .context("identification refused; no parameter file written")?;
+    let validation = match &validation_set {
+        Some(v) => Some(validate(&robot, &id, v).context("validation")?),
+        None => None,
+    };
+    print!("{}", report::text(&id, validation.as_ref()));
+    if let Some(plot) = &args.plot {
+        let (title, before, after) = match &validation {
+            Some(v) => (
+                "validation: per-pose error before and after",
+                &v.before_mm,
+                &v.after_mm,
+            ),
+            None => (
+                "fit data: per-pose error before and after",
+                &id.fit_before_mm,
+                &id.fit_after_mm,
+            ),
+        };
+        write_atomic(plot, report::svg(title, before, after).as_bytes())?;
+        println!("plot written to {}", plot.display());
+    }
+    let provenance = Provenance {
+        input_file: Some(args.measurements.display().to_string()),
+        input_sha256: Some(sha),
+        created_utc: Some(now_rfc3339()),
+    };
+    write_param_file(&args.out, &id.param_file(&robot, &provenance))?;
+    println!("parameter file written to {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
