@@ -22,6 +22,11 @@ use super::model::MeasurementModel;
 /// to the natural scale: moving it costs 1e-8 of a constrained unknown in the norm.
 pub const FREE_WEIGHT: f64 = 1e4;
 
+/// Relative convergence tolerance of the LM solve (on the cost, the step and the
+/// gradient): far below any measurement's precision, and it spares the solver the last
+/// iterations that only move rounding.
+pub const RELATIVE_TOLERANCE: f64 = 1e-10;
+
 /// Why the solve failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
@@ -153,7 +158,11 @@ pub fn solve(
         basis,
         y: DVector::zeros(basis.ncols()),
     };
-    let (done, report) = LevenbergMarquardt::new().minimize(problem);
+    let (done, report) = LevenbergMarquardt::new()
+        .with_ftol(RELATIVE_TOLERANCE)
+        .with_xtol(RELATIVE_TOLERANCE)
+        .with_gtol(RELATIVE_TOLERANCE)
+        .minimize(problem);
     let x = done.x();
     let residuals = model.residuals(&x);
     let rms_mm = rms(&residuals);
