@@ -137,3 +137,29 @@ fn a_wrist_that_never_moves_is_refused_as_poor_data() {
         "{e}"
     );
 }
+
+#[test]
+fn a_fifth_of_the_rows_beyond_the_rule_is_the_model_not_the_rows() {
+    use abscomp::identify::outliers::OutlierPolicy;
+    use abscomp::identify::Observed;
+    let mut set = simulate_points(&truth(), &random(50, 8), &mut Tracker::new(0.01, 1));
+    for m in set.rows.iter_mut().step_by(5) {
+        if let Observed::Point(p) = &mut m.observed {
+            p[1] += 2.0;
+        }
+    }
+    let mut opts = IdentifyOptions::with_tool(TOOL);
+    opts.outliers = OutlierPolicy::Refit;
+    let e = identify(&RobotModel::irb120(), &set, &opts).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            IdentifyError::TooManyOutliers {
+                flagged: 10,
+                poses: 50,
+                ..
+            }
+        ),
+        "{e}"
+    );
+}

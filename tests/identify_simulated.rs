@@ -86,6 +86,11 @@ fn a2_invariant(x: &nalgebra::DVector<f64>) -> f64 {
     x[3] - x[28] * (x[9] - x[10]) / 2.0
 }
 
+/// Parameters are compared with the SMR off the z6 axis. On the axis (the paper's tool),
+/// a_5/θ_5 and d_5/α_5 join the redundancies, and their orbits are curved: only the joint-5
+/// radius `√(a_5² + (d_6 + tool_z)²)` and the matching angle are fixed, so the linear
+/// `d_6+tool_z` comes back 2e-6 mm off for Table II's a_5 = 0.046 mm. That is geometry,
+/// not the solver; the compensation test below covers the on-axis tool.
 #[test]
 fn noise_free_identification_recovers_every_identifiable_combination_to_1e6() {
     let robot = RobotModel::irb120();

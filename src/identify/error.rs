@@ -3,6 +3,7 @@
 
 use super::identifiability::AnalysisError;
 use super::measurements::MeasurementError;
+use super::plan::PlanError;
 use super::solver::SolveError;
 
 /// Why no parameter file can be made from the data.
@@ -84,6 +85,19 @@ pub enum IdentifyError {
         limit: f64,
         /// mm or rad.
         unit: &'static str,
+    },
+    /// The reference poses for the structural rank could not be drawn.
+    #[error("cannot draw the reference poses that give the model's structural rank: {0}")]
+    Reference(#[from] PlanError),
+    /// So many rows are outliers that the model, not the rows, must be wrong.
+    #[error("{flagged} of {poses} rows are outliers after refitting (more than {max_percent} %): the model does not fit these data; nothing was dropped")]
+    TooManyOutliers {
+        /// Rows flagged.
+        flagged: usize,
+        /// Rows in the input.
+        poses: usize,
+        /// The allowed share, percent.
+        max_percent: usize,
     },
     /// No anchor could be fitted to distance data.
     #[error("cannot fit the fixed point of the distance measurements: the poses are degenerate")]

@@ -260,14 +260,10 @@ fn describe_group(
 /// `a_{-1}+a_0` style text for the form `Σ w_a·x_a`, normalised so the largest |w| is 1
 /// and positive.
 fn format_form(w: &[f64], members: &[usize], names: &[&str]) -> String {
-    let (imax, wmax) = w.iter().enumerate().fold((0, 0.0f64), |acc, (i, v)| {
-        if v.abs() > acc.1.abs() {
-            (i, *v)
-        } else {
-            acc
-        }
-    });
-    let _ = imax;
+    let wmax = w
+        .iter()
+        .copied()
+        .fold(0.0f64, |acc, v| if v.abs() > acc.abs() { v } else { acc });
     if wmax == 0.0 {
         return String::new();
     }

@@ -149,6 +149,21 @@ impl<'a> MeasurementModel<'a> {
         }
     }
 
+    /// A model of `kind` at `poses_deg` with no measurements (all observed values 0): for
+    /// studying a design, whose Jacobian does not depend on what is measured.
+    pub fn design(
+        robot: &'a RobotModel,
+        kind: Kind,
+        poses_deg: &[[f64; 6]],
+    ) -> MeasurementModel<'a> {
+        MeasurementModel {
+            robot,
+            kind,
+            q_rad: poses_deg.iter().map(deg_to_rad).collect(),
+            observed: vec![0.0; poses_deg.len() * kind.residuals_per_pose()],
+        }
+    }
+
     /// Points or distances.
     pub fn kind(&self) -> Kind {
         self.kind

@@ -22,14 +22,14 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::error::IdentifyError;
 use super::identifiability::{analyse, Identifiability, DEFAULT_RANK_TOLERANCE};
-use super::measurements::{Kind, Measurement, MeasurementSet, Observed};
+use super::measurements::{Kind, MeasurementSet};
 use super::model::{
     anchor_of, errors_of, natural_scales, tool_of, unknown_names, unknowns, MeasurementModel,
     ANCHOR, TOOL,
 };
 use super::outliers::{scan, Flagged, OutlierPolicy, DEFAULT_OUTLIER_K};
 use super::plan::{random_poses, PoseSpace};
-use super::solver::{rms, solve, subspace_basis, FREE_WEIGHT};
+use super::solver::{rms, solve, solve_from, subspace_basis, FREE_WEIGHT};
 use super::uncertainty::{estimate, Uncertainty};
 use crate::config::params::{MAX_ANGLE_ERROR_RAD, MAX_LENGTH_ERROR_MM, MAX_TOOL_MM};
 use crate::config::{Anchor, Identification, ParamFile};
@@ -43,6 +43,8 @@ pub const MIN_REDUNDANT_ROWS: usize = 6;
 /// Largest allowed standard deviation of an identified direction, natural scaled units: 1 mm
 /// for a length, 2 mrad for an angle. Beyond it the data do not determine the direction.
 pub const MAX_DIRECTION_STD: f64 = 1.0;
+/// At most this share of the rows (percent) may be left out as outliers.
+pub const MAX_OUTLIER_PERCENT: usize = 10;
 /// Poses of the well-spread reference set that gives the structural rank.
 const STRUCTURAL_POSES: usize = 60;
 /// Seed of that reference set: fixed, so the same data always get the same verdict.
@@ -178,9 +180,11 @@ pub fn identify(
     let structural = structural_rank(robot, kind, &x0_all, opts.rank_tolerance)?;
 
     let mut excluded: Vec<usize> = Vec::new();
+    // A refit without the outliers starts where the last fit ended.
+    let mut warm_start: Option<DVector<f64>> = None;
     let (fit, scan_result) = loop {
         let active = set.filtered(|i| !excluded.contains(&i));
-        let fit = fit_rows(robot, &active, opts, structural)?;
+        let fit = fit_rows(robot, &active, opts, structural, warm_start.as_ref())?;
         let r_all = all.residuals(&fit.x);
         let s = scan(&r_all, per_pose, opts.outlier_k);
         let new: Vec<usize> = s
@@ -205,6 +209,14 @@ pub fn identify(
         }
         excluded.extend(new);
         excluded.sort_unstable();
+        warm_start = Some(fit.x.clone());
+        if excluded.len() * 100 > set.len() * MAX_OUTLIER_PERCENT {
+            return Err(IdentifyError::TooManyOutliers {
+                flagged: excluded.len(),
+                poses: set.len(),
+                max_percent: MAX_OUTLIER_PERCENT,
+            });
+        }
     };
 
     let x = fit.x.clone();
@@ -417,21 +429,8 @@ fn structural_rank(
 ) -> Result<usize, IdentifyError> {
     let tool = tool_of(x0);
     let mut rng = Rng::new(STRUCTURAL_SEED);
-    let poses = random_poses(robot, &PoseSpace::new(tool), STRUCTURAL_POSES, &mut rng)
-        .map_err(|_| IdentifyError::NoAnchor)?;
-    let rows = poses
-        .iter()
-        .map(|q| Measurement {
-            line: 0,
-            q_deg: *q,
-            observed: match kind {
-                Kind::Points => Observed::Point([0.0; 3]),
-                Kind::Distances => Observed::Length(0.0),
-            },
-        })
-        .collect();
-    let reference = MeasurementSet::new(kind, rows);
-    let model = MeasurementModel::new(robot, &reference);
+    let poses = random_poses(robot, &PoseSpace::new(tool), STRUCTURAL_POSES, &mut rng)?;
+    let model = MeasurementModel::design(robot, kind, &poses);
     let (_, j) = model.residuals_and_jacobian(x0);
     let names = unknown_names(kind);
     let a = analyse(&j, &natural_scales(kind), &names, poses.len(), rel_tol)?;
@@ -444,6 +443,7 @@ fn fit_rows(
     set: &MeasurementSet,
     opts: &IdentifyOptions,
     structural: usize,
+    warm_start: Option<&DVector<f64>>,
 ) -> Result<Fit, IdentifyError> {
     let kind = set.kind;
     let model = MeasurementModel::new(robot, set);
@@ -486,7 +486,19 @@ fn fit_rows(
             basis.row_mut(i).fill(0.0);
         }
     }
-    let sol = solve(&model, &x0, &basis)?;
+    // The basis is orthonormal in scaled units: y = (D⁻¹P)ᵀ·D⁻¹(x − x₀).
+    let y_start = match warm_start {
+        Some(xs) if xs.len() == x0.len() => {
+            let d = (xs - &x0).component_div(&scales);
+            let mut ps = basis.clone();
+            for r in 0..ps.nrows() {
+                ps.row_mut(r).unscale_mut(scales[r]);
+            }
+            ps.transpose() * d
+        }
+        _ => DVector::zeros(basis.ncols()),
+    };
+    let sol = solve_from(&model, &x0, &basis, y_start)?;
     let (residuals, jacobian) = model.residuals_and_jacobian(&sol.x);
     Ok(Fit {
         x: sol.x,

@@ -19,8 +19,8 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix3};
 
 use super::identifiability::{analyse, AnalysisError, DEFAULT_RANK_TOLERANCE};
 use super::measurements::Kind;
-use super::model::{natural_scales, unknown_names, CHAR_LENGTH_MM};
-use crate::kinematics::{deg_to_rad, Kinematics, RobotModel};
+use super::model::{natural_scales, unknown_names, unknowns, MeasurementModel, CHAR_LENGTH_MM};
+use crate::kinematics::{deg_to_rad, ErrorParams, Kinematics, RobotModel};
 use crate::sim::Rng;
 
 /// Default number of random candidates.
@@ -242,30 +242,17 @@ fn projected_jacobians(
     tool_mm: [f64; 3],
     poses: &[[f64; 6]],
 ) -> Result<(Vec<DMatrix<f64>>, usize), PlanError> {
-    let kin = Kinematics::nominal(robot, tool_mm);
+    let model = MeasurementModel::design(robot, Kind::Points, poses);
+    let x0 = unknowns(&ErrorParams::zero(), tool_mm, None);
+    let (_, j) = model.residuals_and_jacobian(&x0);
     let scales = natural_scales(Kind::Points);
-    let n = scales.len();
-    let mut stacked = DMatrix::zeros(3 * poses.len(), n);
-    for (i, q) in poses.iter().enumerate() {
-        let j = kin.param_jacobian(&deg_to_rad(q));
-        for r in 0..3 {
-            for c in 0..n {
-                stacked[(3 * i + r, c)] = j[(r, c)] * scales[c];
-            }
-        }
-    }
     let names = unknown_names(Kind::Points);
-    let a = analyse(
-        &stacked,
-        &scales,
-        &names,
-        poses.len(),
-        DEFAULT_RANK_TOLERANCE,
-    )?;
-    let v = &a.range_scaled;
-    let blocks = (0..poses.len())
-        .map(|i| stacked.rows(3 * i, 3) * v)
-        .collect();
+    let a = analyse(&j, &scales, &names, poses.len(), DEFAULT_RANK_TOLERANCE)?;
+    // Scaled columns, projected on the identifiable subspace.
+    let v = DMatrix::from_fn(scales.len(), a.rank, |r, c| {
+        a.range_scaled[(r, c)] * scales[r]
+    });
+    let blocks = (0..poses.len()).map(|i| j.rows(3 * i, 3) * &v).collect();
     Ok((blocks, a.rank))
 }
 

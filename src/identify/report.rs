@@ -88,10 +88,7 @@ fn write_report(
     }
 
     writeln!(s, "\nparameters (value ± 1σ; * = in a group above)")?;
-    for i in 0..id.x.len() {
-        if i >= ANCHOR {
-            break;
-        }
+    for i in 0..id.x.len().min(ANCHOR) {
         let unit = if is_angle(i) { "rad" } else { "mm" };
         let mark = if a.is_identifiable(i) { ' ' } else { '*' };
         writeln!(

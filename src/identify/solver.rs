@@ -149,14 +149,24 @@ pub fn solve(
     x0: &DVector<f64>,
     basis: &DMatrix<f64>,
 ) -> Result<Solution, SolveError> {
-    if basis.ncols() == 0 {
+    solve_from(model, x0, basis, DVector::zeros(basis.ncols()))
+}
+
+/// As [`solve`], starting the iteration at `y_start` (the minimum-norm reference stays x₀).
+pub fn solve_from(
+    model: &MeasurementModel<'_>,
+    x0: &DVector<f64>,
+    basis: &DMatrix<f64>,
+    y_start: DVector<f64>,
+) -> Result<Solution, SolveError> {
+    if basis.ncols() == 0 || y_start.len() != basis.ncols() {
         return Err(SolveError::EmptySubspace);
     }
     let problem = Reduced {
         model,
         x0,
         basis,
-        y: DVector::zeros(basis.ncols()),
+        y: y_start,
     };
     let (done, report) = LevenbergMarquardt::new()
         .with_ftol(RELATIVE_TOLERANCE)
