@@ -37,7 +37,9 @@ fn planning(c: &mut Criterion) {
     assert_eq!(settings.n_candidates, 2000);
     let mut group = c.benchmark_group("plan");
     group.sample_size(10);
-    group.bench_function("30_of_2000", |b| b.iter(|| plan_poses(&robot, &settings).unwrap()));
+    group.bench_function("30_of_2000", |b| {
+        b.iter(|| plan_poses(&robot, &settings).unwrap())
+    });
     group.finish();
 }
 
