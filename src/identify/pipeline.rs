@@ -274,17 +274,11 @@ pub fn identify(
         ));
     }
 
-    // The "before" baseline: the nominal model with the tool as it was known before the
-    // identification (the prior, or the start value of a free tool), and for distances
-    // its own anchor fit.
-    let mut x_nominal = unknowns(&ErrorParams::zero(), opts.tool_mm, None);
-    let mut nominal_anchor = None;
-    if kind == Kind::Distances {
-        let base = fit_anchor(&all, &ErrorParams::zero(), opts.tool_mm)?;
-        nominal_anchor = anchor_of(&base).map(to_anchor);
-        x_nominal = base;
-    }
-    let fit_before_mm = all.per_pose_errors(&all.residuals(&x_nominal));
+    // The "before" baseline is the start point of all rows: the nominal model with the tool
+    // as it was known before the identification (the prior, or the start value of a free
+    // tool), and for distances its own anchor fit.
+    let nominal_anchor = anchor_of(&x0_all).map(to_anchor);
+    let fit_before_mm = all.per_pose_errors(&all.residuals(&x0_all));
     let fit_after_mm = all.per_pose_errors(&all.residuals(&x));
     // Refit: the rows left out, with their deviation from the final fit. Keep: the rows the
     // rule flags in the final fit, which used them.
