@@ -400,6 +400,9 @@ fn linear_anchor_guess(points: &[Vector3<f64>], lengths: &[f64]) -> Option<([f64
             _ => 1.0,
         });
         let b = DVector::from_fn(n, |i, _| lengths[i] * lengths[i] - points[i].norm_squared());
+        if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
+            return None;
+        }
         let svd = a.svd(true, true);
         let top = svd.singular_values.max();
         if svd.singular_values.min() <= 1e-10 * top || !top.is_finite() {

@@ -50,14 +50,15 @@ pub fn estimate(
     let rmat = jy.qr().r();
     let rinv = rmat.solve_upper_triangular(&DMatrix::identity(r, r))?;
     let cov_y = &rinv * rinv.transpose() * (noise_sigma_mm * noise_sigma_mm);
+    // Checked before the eigen-decomposition, which would not terminate on NaN.
+    if cov_y.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
     let eig = cov_y.clone().symmetric_eigen();
     let k = eig.eigenvalues.imax();
     let weakest_std = eig.eigenvalues[k].max(0.0).sqrt();
     let weakest_direction = basis * eig.eigenvectors.column(k);
     let covariance = basis * cov_y * basis.transpose();
-    if covariance.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
     let n = covariance.nrows();
     let std: Vec<f64> = (0..n).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
     let same_group = |a: usize, b: usize| {
