@@ -12,6 +12,7 @@
 //! - [`rapid`]: the streaming RAPID scanner and byte-exact rewriter of `MoveAbsJ` targets
 //!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
+//! - [`lines`]: 1-based line numbers from byte offsets, for error messages.
 //! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
 //!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
 //!
@@ -23,5 +24,6 @@ pub mod config;
 pub mod demo;
 pub mod identify;
 pub mod kinematics;
+pub mod lines;
 pub mod rapid;
 pub mod sim;

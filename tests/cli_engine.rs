@@ -145,6 +145,14 @@ fn refused_and_malformed_rows_stay_aligned_and_fail_the_exit_code() {
 }
 
 #[test]
+fn line_numbers_are_right_with_crlf_line_ends() {
+    let input = "q1,q2,q3,q4,q5,q6\r\n42,11,45,0,26,12\r\n1,2,x,4,5,6\r\n";
+    let out = run(&["compensate", "--params", &params()], input);
+    let (h, r) = rows(&out);
+    assert!(r[1][col(&h, "status")].contains("line 3"), "{:?}", r[1]);
+}
+
+#[test]
 fn compensate_refuses_a_correction_above_the_maximum() {
     let out = run(
         &[

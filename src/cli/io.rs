@@ -6,6 +6,7 @@ use std::path::Path;
 
 use abscomp::config::ParamFile;
 use abscomp::kinematics::RobotModel;
+use abscomp::lines::LineIndex;
 
 /// The robot model from `--robot FILE`, or the built-in IRB 120.
 pub fn load_robot(path: Option<&Path>) -> Result<RobotModel> {
@@ -30,11 +31,16 @@ pub struct JointRow {
 
 /// Reads CSV with the columns `q1..q6` (degrees; extra columns ignored) from `input`.
 /// A malformed row becomes an `Err` with its line number; a bad header is an error.
-pub fn read_joint_rows(input: impl Read) -> Result<Vec<JointRow>> {
+pub fn read_joint_rows(mut input: impl Read) -> Result<Vec<JointRow>> {
+    let mut bytes = Vec::new();
+    input
+        .read_to_end(&mut bytes)
+        .context("reading the joint CSV")?;
+    let lines = LineIndex::new(&bytes);
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(true)
-        .from_reader(input);
+        .from_reader(bytes.as_slice());
     let headers = rdr.headers().context("reading the CSV header")?.clone();
     let mut cols = [0usize; 6];
     for (k, col) in cols.iter_mut().enumerate() {
@@ -52,14 +58,14 @@ pub fn read_joint_rows(input: impl Read) -> Result<Vec<JointRow>> {
     for rec in rdr.records() {
         match rec {
             Ok(r) => {
-                let line = r.position().map(|p| p.line()).unwrap_or(0);
+                let line = r.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
                 rows.push(JointRow {
                     line,
                     q_deg: parse_joints(&r, &cols),
                 });
             }
             Err(e) => {
-                let line = e.position().map(|p| p.line()).unwrap_or(0);
+                let line = e.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
                 rows.push(JointRow {
                     line,
                     q_deg: Err(format!("unreadable CSV row: {e}")),
