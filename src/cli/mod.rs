@@ -7,6 +7,7 @@ use std::process::ExitCode;
 mod compensate;
 mod fk;
 pub mod io;
+mod rewrite;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -22,6 +23,8 @@ enum Command {
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
     Compensate(compensate::Args),
+    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
+    Rewrite(rewrite::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -30,6 +33,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Rewrite(a) => rewrite::run(a),
     };
     match result {
         Ok(code) => code,
