@@ -10,26 +10,64 @@ pub const MIN_DECIMALS: usize = 1;
 /// Most decimals accepted (a value below 1° then still has at most 7 significant digits).
 pub const MAX_DECIMALS: usize = NUM_SIGNIFICANT_DIGITS;
 
+/// Largest scaled value printed by integer arithmetic (exact in an `f64`).
+const MAX_SCALED: f64 = 9_007_199_254_740_992.0;
+
+/// `|value_deg|` scaled to an integer at the printed decimals, and those decimals; `None`
+/// for values that are not finite or too large to print that way.
+fn fixed(value_deg: f64, decimals: usize) -> Option<(u64, usize)> {
+    let mag = value_deg.abs();
+    let mut d = decimals.min(MAX_DECIMALS);
+    loop {
+        let scaled = (mag * 10f64.powi(d as i32)).round();
+        if scaled.is_nan() || scaled >= MAX_SCALED {
+            return None;
+        }
+        let n = scaled as u64;
+        if d == 0 || digits(n) <= NUM_SIGNIFICANT_DIGITS {
+            return Some((n, d));
+        }
+        d -= 1;
+    }
+}
+
+/// Decimal digits of `n` (0 for 0: leading zeros are not significant).
+fn digits(mut n: u64) -> usize {
+    let mut k = 0;
+    while n > 0 {
+        n /= 10;
+        k += 1;
+    }
+    k
+}
+
 /// `value_deg` printed with `decimals` decimals, or fewer where the integer part leaves
 /// room for fewer within [`NUM_SIGNIFICANT_DIGITS`]; no `+`, and never `-0.0000`.
 pub fn format_deg(value_deg: f64, decimals: usize) -> String {
-    let mut d = decimals.min(MAX_DECIMALS);
-    let mag = value_deg.abs();
-    let mut text = format!("{mag:.d$}");
-    while d > 0 && significant_digits(&text) > NUM_SIGNIFICANT_DIGITS {
-        d -= 1;
-        text = format!("{mag:.d$}");
+    let Some((n, d)) = fixed(value_deg, decimals) else {
+        // Not a joint value; print it plainly rather than fail.
+        return format!("{value_deg}");
+    };
+    let pow = 10u64.pow(d as u32);
+    let mut text = String::with_capacity(12);
+    if value_deg.is_sign_negative() && n > 0 {
+        text.push('-');
     }
-    if value_deg.is_sign_negative() && text.bytes().any(|c| matches!(c, b'1'..=b'9')) {
-        text.insert(0, '-');
+    text.push_str(&(n / pow).to_string());
+    if d > 0 {
+        let frac = (n % pow).to_string();
+        text.push('.');
+        for _ in frac.len()..d {
+            text.push('0');
+        }
+        text.push_str(&frac);
     }
     text
 }
 
 /// The decimals [`format_deg`] really prints for `value_deg`.
 pub fn printed_decimals(value_deg: f64, decimals: usize) -> usize {
-    let text = format_deg(value_deg, decimals);
-    text.find('.').map(|p| text.len() - p - 1).unwrap_or(0)
+    fixed(value_deg, decimals).map(|(_, d)| d).unwrap_or(0)
 }
 
 /// Half a unit of the last printed decimal of `value_deg`, degrees: a number whose
@@ -41,6 +79,7 @@ pub fn keep_tolerance_deg(value_deg: f64, decimals: usize) -> f64 {
 }
 
 /// Digits of a plain decimal print (`123.4500` → 7), leading zeros not counted.
+#[cfg(test)]
 fn significant_digits(text: &str) -> usize {
     text.bytes()
         .filter(u8::is_ascii_digit)
@@ -79,6 +118,16 @@ mod tests {
             prop_assert!((back - v).abs() <= keep_tolerance_deg(v, d) * 1.000_001, "{v} {d} {text}");
             prop_assert!(significant_digits(&text) <= NUM_SIGNIFICANT_DIGITS, "{text}");
             prop_assert!(!text.starts_with('+'));
+            // The same digits as the standard library's correctly rounded print, except
+            // (rarely) in the last digit at an exact tie.
+            let d_eff = printed_decimals(v, d);
+            let std_text = format!("{:.*}", d_eff, v.abs());
+            let ours = text.trim_start_matches('-');
+            if ours != std_text {
+                let a: f64 = ours.parse().unwrap();
+                let b: f64 = std_text.parse().unwrap();
+                prop_assert!((a - b).abs() <= 1.000_001 * 10f64.powi(-(d_eff as i32)), "{ours} {std_text}");
+            }
             // What a single-precision num makes of it prints back the same.
             let f = back as f32;
             prop_assert!(((f as f64) - back).abs() <= keep_tolerance_deg(v, d), "{text}");

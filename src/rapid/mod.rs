@@ -8,6 +8,7 @@
 //!   names); it can stop at any byte, even inside a token or a UTF-8 sequence.
 //! - `jointtarget`: reading `[[rax×6],[eax×6]]` literals (and arrays of them) from
 //!   tokens, with the exact span of every number.
+//! - `keyword`: the few keywords the rewriter acts on, case-insensitive.
 //! - `names`: the declared `jointtarget` names by scope, and what the stream did to them.
 //! - `statement`: reading a held `MoveAbsJ` or declaration once its `;` has arrived.
 //! - [`format`]: printing the new numbers (fixed decimals, at most 7 significant digits).
@@ -99,6 +100,7 @@ pub mod error;
 pub mod finding;
 pub mod format;
 mod jointtarget;
+mod keyword;
 mod lexer;
 mod names;
 pub mod rewriter;

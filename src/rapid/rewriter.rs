@@ -8,6 +8,7 @@ use super::error::{RewriteError, RewriteErrorKind};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
 use super::jointtarget::Cursor;
+use super::keyword::{keyword, Kw};
 use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::scan::ScannedTarget;
@@ -158,6 +159,8 @@ pub struct StreamRewriter {
     hold_col: u64,
     /// The held statement's tokens (no comments).
     toks: Vec<Token>,
+    /// The plan of the statement being completed (kept for its allocations).
+    plan: Plan,
     /// The name token of an assignment candidate.
     assign_name: Option<Token>,
     /// Bracket nesting of pass-through code (reset at `;`).
@@ -192,6 +195,7 @@ impl StreamRewriter {
             hold_line: 1,
             hold_col: 1,
             toks: Vec::new(),
+            plan: Plan::default(),
             assign_name: None,
             depth: 0,
             other_decl: false,
@@ -423,19 +427,19 @@ impl StreamRewriter {
             Mode::Pass => self.pass_token(t),
             Mode::DeclCandidate { storage } => {
                 if t.kind == TokKind::Ident {
-                    let w = self.text(&t);
-                    if is_storage(w) {
-                        let storage = storage
-                            || !w.eq_ignore_ascii_case(b"local")
-                                && !w.eq_ignore_ascii_case(b"task");
-                        self.mode = Mode::DeclCandidate { storage };
-                        self.toks.push(t);
-                        return Ok(());
-                    }
-                    if storage && w.eq_ignore_ascii_case(b"jointtarget") {
-                        self.mode = Mode::Decl;
-                        self.toks.push(t);
-                        return Ok(());
+                    match keyword(self.text(&t)) {
+                        Some(Kw::Scope | Kw::Storage) => {
+                            let storage = storage || keyword(self.text(&t)) == Some(Kw::Storage);
+                            self.mode = Mode::DeclCandidate { storage };
+                            self.toks.push(t);
+                            return Ok(());
+                        }
+                        Some(Kw::JointTarget) if storage => {
+                            self.mode = Mode::Decl;
+                            self.toks.push(t);
+                            return Ok(());
+                        }
+                        _ => {}
                     }
                 }
                 // Not a jointtarget declaration: the held keywords are final after all.
@@ -519,39 +523,30 @@ impl StreamRewriter {
                         };
                         let key = w.to_vec();
                         self.names.declare(&key, entry);
-                    } else if w.eq_ignore_ascii_case(b"jointtarget") {
+                    } else if keyword(w) == Some(Kw::JointTarget) {
                         self.param_type = true;
                     }
                     return Ok(());
                 }
-                if w.eq_ignore_ascii_case(b"moveabsj") {
-                    self.hold(Mode::MoveAbsJ, &t);
-                } else if is_storage(w) {
-                    let storage =
-                        !w.eq_ignore_ascii_case(b"local") && !w.eq_ignore_ascii_case(b"task");
-                    self.hold(Mode::DeclCandidate { storage }, &t);
-                } else if w.eq_ignore_ascii_case(b"proc")
-                    || w.eq_ignore_ascii_case(b"func")
-                    || w.eq_ignore_ascii_case(b"trap")
-                {
-                    self.names.enter_routine();
-                } else if w.eq_ignore_ascii_case(b"endproc")
-                    || w.eq_ignore_ascii_case(b"endfunc")
-                    || w.eq_ignore_ascii_case(b"endtrap")
-                {
-                    self.names.leave_routine();
-                } else if w.eq_ignore_ascii_case(b"endmodule") {
-                    self.names.end_module();
-                } else if !self.other_decl
-                    && !self.names.is_empty()
-                    && self
-                        .names
-                        .get_mut(tok_text(&self.buf, self.origin, &t))
-                        .is_some()
-                {
-                    {
-                        self.hold(Mode::AssignCandidate(AssignStep::AfterName), &t);
-                        self.assign_name = Some(t);
+                match keyword(w) {
+                    Some(Kw::MoveAbsJ) => self.hold(Mode::MoveAbsJ, &t),
+                    Some(Kw::Storage) => self.hold(Mode::DeclCandidate { storage: true }, &t),
+                    Some(Kw::Scope) => self.hold(Mode::DeclCandidate { storage: false }, &t),
+                    Some(Kw::Routine) => self.names.enter_routine(),
+                    Some(Kw::EndRoutine) => self.names.leave_routine(),
+                    Some(Kw::EndModule) => self.names.end_module(),
+                    Some(Kw::JointTarget) => {}
+                    None => {
+                        if !self.other_decl
+                            && !self.names.is_empty()
+                            && self
+                                .names
+                                .get_mut(tok_text(&self.buf, self.origin, &t))
+                                .is_some()
+                        {
+                            self.hold(Mode::AssignCandidate(AssignStep::AfterName), &t);
+                            self.assign_name = Some(t);
+                        }
                     }
                 }
             }
@@ -597,7 +592,8 @@ impl StreamRewriter {
         scanned: &mut Vec<ScannedTarget>,
     ) -> Result<(), RewriteError> {
         let toks = std::mem::take(&mut self.toks);
-        let mut plan = Plan::default();
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
         let result = {
             let mut cur = Cursor {
                 toks: &toks,
@@ -617,18 +613,22 @@ impl StreamRewriter {
         };
         let end = toks.last().map(|t| t.end).unwrap_or(self.hold_start);
         self.toks = toks;
-        result?;
+        if let Err(e) = result {
+            self.plan = plan;
+            return Err(e);
+        }
         self.emit_upto(self.hold_start, out);
         let mut pos = self.hold_start;
-        for (s, e, text) in &plan.replacements {
+        for &(s, e, ta, tb) in &plan.replacements {
             let a = (pos - self.origin) as usize;
-            let b = (*s - self.origin) as usize;
+            let b = (s - self.origin) as usize;
             let piece = &self.buf[a..b];
             self.lines.note(piece);
             out.extend_from_slice(piece);
-            out.extend_from_slice(text.as_bytes());
-            self.lines.note(text.as_bytes());
-            pos = *e;
+            let text = plan.text.as_bytes().get(ta..tb).unwrap_or(&[]);
+            out.extend_from_slice(text);
+            self.lines.note(text);
+            pos = e;
         }
         let a = (pos - self.origin) as usize;
         let b = (end - self.origin) as usize;
@@ -636,8 +636,9 @@ impl StreamRewriter {
         self.lines.note(piece);
         out.extend_from_slice(piece);
         self.emitted = end;
-        events.extend(plan.events);
-        scanned.extend(plan.scanned);
+        events.append(&mut plan.events);
+        scanned.append(&mut plan.scanned);
+        self.plan = plan;
         Ok(())
     }
 }
@@ -647,11 +648,4 @@ fn tok_text<'a>(buf: &'a [u8], origin: u64, t: &Token) -> &'a [u8] {
     let a = (t.start.saturating_sub(origin)) as usize;
     let b = (t.end.saturating_sub(origin)) as usize;
     buf.get(a..b).unwrap_or(&[])
-}
-
-/// `LOCAL`, `TASK`, `CONST`, `VAR` or `PERS`.
-fn is_storage(w: &[u8]) -> bool {
-    ["local", "task", "const", "var", "pers"]
-        .iter()
-        .any(|k| w.eq_ignore_ascii_case(k.as_bytes()))
 }

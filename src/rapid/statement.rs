@@ -20,12 +20,24 @@ pub(crate) const MAX_NAME_BYTES: usize = 256;
 /// What a completed statement will do, if nothing in it fails.
 #[derive(Debug, Default)]
 pub(crate) struct Plan {
-    /// Byte spans (absolute offsets) to replace, in order, with their new text.
-    pub replacements: Vec<(u64, u64, String)>,
+    /// Byte spans (absolute offsets) to replace, in order, with `text[a..b]`.
+    pub replacements: Vec<(u64, u64, usize, usize)>,
+    /// The new texts of all replacements, one after the other.
+    pub text: String,
     /// Events to report, in order.
     pub events: Vec<Event>,
     /// Targets seen (scan-only mode).
     pub scanned: Vec<ScannedTarget>,
+}
+
+impl Plan {
+    /// Empties the plan, keeping its allocations.
+    pub fn clear(&mut self) {
+        self.replacements.clear();
+        self.text.clear();
+        self.events.clear();
+        self.scanned.clear();
+    }
 }
 
 /// Everything a statement needs besides its tokens.
@@ -136,8 +148,10 @@ fn compensate_literal(
         }
         let printed = format_deg(v, decimals);
         if printed != old_rax[k] {
+            let a = plan.text.len();
+            plan.text.push_str(&printed);
             plan.replacements
-                .push((lit.rax[k].start, lit.rax[k].end, printed.clone()));
+                .push((lit.rax[k].start, lit.rax[k].end, a, plan.text.len()));
             new_rax[k] = printed;
         }
     }

@@ -1,0 +1,201 @@
+//! Rewrite throughput of the RAPID rewriter: text without targets (MB/s), MoveAbsJ
+//! statements with compensation (statements/s), a generated 100k-statement program with
+//! half MoveAbsJ, and the shared stress program repeated to 10 MB. Input is streamed in
+//! 64 KiB chunks, as the daemon and `abscomp rewrite` do. Figures: `benches/README.md`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use abscomp::compensate::{Compensator, Settings};
+use abscomp::config::ParamFile;
+use abscomp::kinematics::{ErrorParams, RobotModel};
+use abscomp::rapid::{RewriteOptions, StreamRewriter};
+use abscomp::sim::Rng;
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+/// Chunk size of the streaming runs, bytes.
+const CHUNK_BYTES: usize = 64 * 1024;
+
+fn table_ii() -> Compensator {
+    let params = ParamFile::from_parts(ErrorParams::paper_table_ii(), [0.0, 0.0, 17.8109]);
+    Compensator::new(&RobotModel::irb120(), &params, Settings::default())
+}
+
+/// Streams `input` through a fresh rewriter; returns (output bytes, statements, largest
+/// number of bytes held between calls).
+fn stream(input: &[u8], comp: &Compensator) -> (usize, u64, u64) {
+    let mut rw = StreamRewriter::new(RewriteOptions::default());
+    let mut out = Vec::with_capacity(CHUNK_BYTES * 2);
+    let mut events = Vec::new();
+    let mut total = 0;
+    let mut held = 0;
+    for chunk in input.chunks(CHUNK_BYTES) {
+        rw.feed(chunk, comp, &mut out, &mut events).unwrap();
+        total += out.len();
+        out.clear();
+        events.clear();
+        held = held.max(rw.held_bytes());
+    }
+    rw.finish(comp, &mut out, &mut events).unwrap();
+    (total + out.len(), rw.statements(), held)
+}
+
+/// Joints the compensator accepts, well inside the limits.
+fn joints(rng: &mut Rng, comp: &Compensator) -> [f64; 6] {
+    let span = [130.0, 80.0, 55.0, 130.0, 100.0, 300.0];
+    loop {
+        let q: [f64; 6] = std::array::from_fn(|k| rng.range(-span[k], span[k]));
+        let q = q.map(|v| (v * 1e4).round() / 1e4);
+        if comp.compensate(&q).is_ok() {
+            return q;
+        }
+    }
+}
+
+fn movabsj(rng: &mut Rng, comp: &Compensator) -> String {
+    let q = joints(rng, comp);
+    format!(
+        "    MoveAbsJ [[{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}],[9E9,9E9,9E9,9E9,9E9,9E9]]\\NoEOffs, v1000, z50, tool0\\WObj:=wobj0;\n",
+        q[0], q[1], q[2], q[3], q[4], q[5]
+    )
+}
+
+/// Statements that hold no target, as OLP output has them.
+fn other(rng: &mut Rng, i: usize) -> String {
+    match rng.below(4) {
+        0 => format!(
+            "    MoveL [[{:.3},{:.3},{:.3}],[0.707107,0,0.707107,0],[0,0,-1,0],[9E9,9E9,9E9,9E9,9E9,9E9]],v500,z10,tool0\\WObj:=wobj0;\n",
+            rng.range(200.0, 600.0),
+            rng.range(-300.0, 300.0),
+            rng.range(100.0, 500.0)
+        ),
+        1 => format!("    SetDO doValve{}, {};\n", i % 8, i % 2),
+        2 => format!("    ! step {i}: MoveAbsJ [[0,0,0,0,0,0],[9E9]] in a comment\n    WaitTime 0.05;\n"),
+        _ => format!("    TPWrite \"Step {i} of the path; \"\"MoveAbsJ\"\" next\";\n"),
+    }
+}
+
+/// `statements` statements, a fraction `moves` of them MoveAbsJ.
+fn program(statements: usize, moves_every: usize, comp: &Compensator) -> Vec<u8> {
+    let mut rng = Rng::new(2024);
+    let mut s = String::from("MODULE Bench\n  PROC main()\n");
+    for i in 0..statements {
+        if moves_every > 0 && i % moves_every == 0 {
+            s.push_str(&movabsj(&mut rng, comp));
+        } else {
+            s.push_str(&other(&mut rng, i));
+        }
+    }
+    s.push_str("  ENDPROC\nENDMODULE\n");
+    s.into_bytes()
+}
+
+fn shared_stress() -> Option<Vec<u8>> {
+    let dir = match std::env::var_os("ABSCOMP_SHARED") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("shared"),
+    };
+    std::fs::read(dir.join("reference").join("rapid-stress.mod")).ok()
+}
+
+fn bench_rapid(c: &mut Criterion) {
+    let comp = table_ii();
+    let mut g = c.benchmark_group("rapid");
+
+    // Text without targets, about 10 MB.
+    let text = {
+        let mut rng = Rng::new(1);
+        let mut s = String::from("MODULE Text\n  PROC main()\n");
+        let mut i = 0;
+        while s.len() < 10 << 20 {
+            s.push_str(&other(&mut rng, i));
+            i += 1;
+        }
+        s.push_str("  ENDPROC\nENDMODULE\n");
+        s.into_bytes()
+    };
+    g.throughput(Throughput::Bytes(text.len() as u64));
+    g.bench_function("text_without_targets_10MB", |b| {
+        b.iter(|| stream(&text, &comp))
+    });
+
+    // The compensation alone, for comparison with the MoveAbsJ figure.
+    let qs: Vec<[f64; 6]> = {
+        let mut rng = Rng::new(5);
+        (0..1000).map(|_| joints(&mut rng, &comp)).collect()
+    };
+    g.throughput(Throughput::Elements(qs.len() as u64));
+    g.bench_function("compensate_only_1000", |b| {
+        b.iter(|| {
+            qs.iter()
+                .map(|q| comp.compensate(q).unwrap().q_deg[0])
+                .sum::<f64>()
+        })
+    });
+    let far: Vec<[f64; 6]> = qs.iter().filter(|q| q[4].abs() > 15.0).copied().collect();
+    let singular = qs
+        .iter()
+        .filter(|q| comp.compensate(q).unwrap().singular)
+        .count();
+    eprintln!("rapid bench: {} of {} random targets |q5| > 15°, {singular} compensated by the wrist-singular fallback", far.len(), qs.len());
+    g.throughput(Throughput::Elements(far.len() as u64));
+    g.bench_function("compensate_only_q5_over_15deg", |b| {
+        b.iter(|| {
+            far.iter()
+                .map(|q| comp.compensate(q).unwrap().q_deg[0])
+                .sum::<f64>()
+        })
+    });
+
+    // MoveAbsJ statements only: statements per second, compensation included.
+    let moves = program(20_000, 1, &comp);
+    g.throughput(Throughput::Elements(20_000));
+    g.bench_function("moveabsj_20k_statements", |b| {
+        b.iter(|| stream(&moves, &comp))
+    });
+
+    // The generated 100k-statement program, half MoveAbsJ.
+    let half = program(100_000, 2, &comp);
+    g.throughput(Throughput::Bytes(half.len() as u64));
+    g.bench_function("generated_100k_half_moveabsj", |b| {
+        b.iter(|| stream(&half, &comp))
+    });
+
+    // The shared stress program repeated to 10 MB.
+    match shared_stress() {
+        Some(one) => {
+            let mut big = Vec::with_capacity((10 << 20) + one.len());
+            while big.len() < 10 << 20 {
+                big.extend_from_slice(&one);
+                big.push(b'\n');
+            }
+            let (_, statements, held) = stream(&big, &comp);
+            eprintln!(
+                "rapid bench: stress x{} = {} bytes, {statements} statements, at most {held} bytes held between chunks",
+                big.len() / one.len(),
+                big.len()
+            );
+            g.throughput(Throughput::Bytes(big.len() as u64));
+            g.bench_function("stress_repeated_10MB", |b| b.iter(|| stream(&big, &comp)));
+        }
+        None => eprintln!(
+            "rapid bench: shared/reference/rapid-stress.mod not found, stress bench skipped"
+        ),
+    }
+    let (_, _, held) = stream(&half, &comp);
+    eprintln!(
+        "rapid bench: generated program {} bytes, at most {held} bytes held between chunks",
+        half.len()
+    );
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = bench_rapid
+}
+criterion_main!(benches);

@@ -1,0 +1,307 @@
+//! Property tests: random RAPID-like programs give the same output and events in random
+//! chunks as in one buffer, change only their target numbers, and re-scan to the
+//! compensated values; random bytes and random RAPID-ish token soup never panic.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod rapid_support;
+
+use abscomp::rapid::{rewrite_all, scan_targets, Policy, RewriteOptions};
+use abscomp::sim::Rng;
+use proptest::prelude::*;
+use rapid_support::{restore_numbers, run_chunked, table_ii};
+
+/// Joint limits of the IRB 120, degrees, shrunk by 1° so compensation stays inside.
+const LIMITS_DEG: [(f64, f64); 6] = [
+    (-164.0, 164.0),
+    (-109.0, 109.0),
+    (-89.0, 69.0),
+    (-159.0, 159.0),
+    (-119.0, 119.0),
+    (-399.0, 399.0),
+];
+
+fn pick<'a>(rng: &mut Rng, items: &[&'a str]) -> &'a str {
+    items[rng.below(items.len())]
+}
+
+/// A joint value as RAPID generators print it: fixed decimals, a `+`, E notation.
+fn number(rng: &mut Rng, v: f64) -> String {
+    match rng.below(6) {
+        0 => format!("{v:.6}"),
+        1 => format!("{v:.3}"),
+        2 => format!("{:+.2}", v),
+        3 => format!("{v:.1E}").replace("E", "E+").replace("E+-", "E-"),
+        4 => format!("{}", v.round()),
+        _ => format!("{v:.4}"),
+    }
+}
+
+/// Random joints that the compensator accepts (near shoulder or elbow singularities it
+/// rightly refuses; refusals have their own tests).
+fn joints(rng: &mut Rng) -> [f64; 6] {
+    let comp = table_ii();
+    loop {
+        let q: [f64; 6] = std::array::from_fn(|k| {
+            let (lo, hi) = LIMITS_DEG[k];
+            rng.range(lo * 0.8, hi * 0.8)
+        });
+        // What the compensator sees is the printed value: check that one.
+        if comp
+            .compensate(&q.map(|v| (v * 10.0).round() / 10.0))
+            .is_ok()
+            && comp.compensate(&q).is_ok()
+        {
+            return q;
+        }
+    }
+}
+
+fn target(rng: &mut Rng, nl: &str) -> String {
+    let q = joints(rng);
+    let rax: Vec<String> = q.iter().map(|&v| number(rng, v)).collect();
+    let eax: Vec<&str> = (0..6)
+        .map(|_| pick(rng, &["9E9", "9E+09", "9E+9", "9e9", "9e+09", "3399.99"]))
+        .collect();
+    let sep = if rng.below(8) == 0 {
+        format!(",{nl}        ")
+    } else {
+        pick(rng, &[",", ", "]).to_string()
+    };
+    format!("[[{}],[{}]]", rax.join(&sep), eax.join(","))
+}
+
+/// A random program: declarations, moves of every kind, comments, strings, other code.
+fn program(seed: u64) -> String {
+    let mut rng = Rng::new(seed);
+    let nl = if rng.below(3) == 0 { "\r\n" } else { "\n" };
+    let mut s = String::new();
+    if rng.below(4) == 0 {
+        s.push('\u{feff}');
+    }
+    if rng.below(3) == 0 {
+        s.push_str(&format!(
+            "%%%{nl}  VERSION:1{nl}  LANGUAGE:ENGLISH{nl}%%%{nl}{nl}"
+        ));
+    }
+    s.push_str(&format!("MODULE Gen{seed}{nl}"));
+    let mut names: Vec<String> = Vec::new();
+    for i in 0..rng.below(6) {
+        let kw = pick(
+            &mut rng,
+            &["CONST", "const", "VAR", "LOCAL CONST", "TASK VAR"],
+        );
+        let ty = pick(&mut rng, &["jointtarget", "JointTarget", "JOINTTARGET"]);
+        let name = format!("jT{i}");
+        if rng.below(5) == 0 {
+            let n = 1 + rng.below(3);
+            let elems: Vec<String> = (0..n).map(|_| target(&mut rng, nl)).collect();
+            s.push_str(&format!(
+                "  {kw} {ty} {name}{{{n}}} := [{}];{nl}",
+                elems.join(&format!(",{nl}    "))
+            ));
+        } else {
+            let t = target(&mut rng, nl);
+            s.push_str(&format!("  {kw} {ty} {name} := {t};{nl}"));
+            names.push(name);
+        }
+    }
+    s.push_str(&format!(
+        "  CONST robtarget pX := [[600,0,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];{nl}"
+    ));
+    s.push_str(&format!("  PROC main(){nl}"));
+    for _ in 0..rng.below(25) {
+        let pre = pick(&mut rng, &["", "\\Conc, ", "\\Conc "]);
+        let kw = pick(&mut rng, &["MoveAbsJ", "moveabsj", "MOVEABSJ", "MoveAbsj"]);
+        let after = pick(
+            &mut rng,
+            &["", "\\NoEOffs", "\\ID:=10", " \\ID:=20\\NoEOffs"],
+        );
+        let speed = pick(
+            &mut rng,
+            &[
+                "v100",
+                "v1000\\V:=1200",
+                "v200,\\T:=4.5",
+                "[500,500,5000,1000]",
+            ],
+        );
+        let zone = pick(
+            &mut rng,
+            &["fine", "z10", "z50\\Z:=45", "z0\\Inpos:=inpos50"],
+        );
+        let tool = pick(
+            &mut rng,
+            &[
+                "tool0",
+                "tool0\\WObj:=wobj0",
+                "tTool,\\WObj:=wF",
+                "tool0\\TLoad:=load1",
+            ],
+        );
+        let line = match rng.below(11) {
+            0..=2 => {
+                let t = target(&mut rng, nl);
+                format!("    {kw} {pre}{t}{after}, {speed}, {zone}, {tool};")
+            }
+            3 | 4 if !names.is_empty() => {
+                let n = names[rng.below(names.len())].clone();
+                format!("    {kw} {pre}{n}{after}, {speed}, {zone}, {tool};")
+            }
+            5 => format!(
+                "    ! {kw} {}, v100, fine, tool0;",
+                target(&mut rng, nl).replace(nl, " ")
+            ),
+            6 => format!(
+                "    TPWrite \"{kw} \"\"x\"\" ; ! {}\";",
+                "[[1,2,3,4,5,6],[9E9]]"
+            ),
+            7 => format!("    MoveJ pX, v100, z10, tool0; ! Bahn f\u{fc}r {kw}"),
+            8 => format!(
+                "    IF bFlag{nl}      {kw} {}, v50, fine, tool0;",
+                target(&mut rng, nl)
+            ),
+            9 => format!("    MoveExtJ {}, v100, fine;", target(&mut rng, nl)),
+            _ => format!("    WaitTime 0.5;{nl}    nCount := nCount + 1;"),
+        };
+        s.push_str(&line);
+        s.push_str(nl);
+    }
+    s.push_str(&format!("  ENDPROC{nl}ENDMODULE"));
+    if rng.below(2) == 0 {
+        s.push_str(nl);
+    }
+    s
+}
+
+fn cuts_for(len: usize, seed: u64) -> Vec<usize> {
+    let mut rng = Rng::new(seed ^ 0x9e37_79b9_7f4a_7c15);
+    let mut cuts: Vec<usize> = (0..rng.below(16)).map(|_| rng.below(len + 1)).collect();
+    cuts.sort_unstable();
+    cuts
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn random_programs_give_the_same_result_in_random_chunks(seed in any::<u64>(), cut_seed in any::<u64>()) {
+        let src = program(seed);
+        let comp = table_ii();
+        for policy in [Policy::Reject, Policy::Warn] {
+            let o = RewriteOptions { policy, ..RewriteOptions::default() };
+            let whole = run_chunked(src.as_bytes(), &[], &comp, o);
+            let chunked = run_chunked(src.as_bytes(), &cuts_for(src.len(), cut_seed), &comp, o);
+            prop_assert_eq!(&chunked, &whole);
+        }
+    }
+
+    #[test]
+    fn random_programs_change_only_target_numbers(seed in any::<u64>()) {
+        let src = program(seed);
+        let comp = table_ii();
+        let out = rewrite_all(src.as_bytes(), &comp, RewriteOptions::default());
+        let out = match out {
+            Ok(o) => o,
+            // Only an undeclared-name-free program of ours can fail by a refusal.
+            Err(e) => return Err(TestCaseError::fail(format!("{e}\n{src}"))),
+        };
+        prop_assert_eq!(restore_numbers(src.as_bytes(), &out.output), src.as_bytes().to_vec());
+        let before = scan_targets(src.as_bytes()).unwrap();
+        let after = scan_targets(&out.output).unwrap();
+        prop_assert_eq!(out.rewritten as usize, before.targets.len());
+        for (b, a) in before.targets.iter().zip(&after.targets) {
+            let want = comp.compensate(&b.rax_deg).unwrap();
+            for k in 0..6 {
+                prop_assert!((a.rax_deg[k] - want.q_deg[k]).abs() <= 0.5e-4 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..3000), cut_seed in any::<u64>()) {
+        let comp = table_ii();
+        for policy in [Policy::Reject, Policy::Warn] {
+            let o = RewriteOptions { policy, max_statement_bytes: 512, ..RewriteOptions::default() };
+            let whole = run_chunked(&bytes, &[], &comp, o);
+            let chunked = run_chunked(&bytes, &cuts_for(bytes.len(), cut_seed), &comp, o);
+            prop_assert_eq!(&chunked, &whole);
+            let _ = scan_targets(&bytes);
+        }
+    }
+
+    #[test]
+    fn token_soup_never_panics(pieces in proptest::collection::vec(0usize..SOUP.len(), 0..400), cut_seed in any::<u64>()) {
+        let bytes: Vec<u8> = pieces.iter().flat_map(|&i| SOUP[i].bytes()).collect();
+        let comp = table_ii();
+        for policy in [Policy::Reject, Policy::Warn] {
+            let o = RewriteOptions { policy, max_statement_bytes: 300, ..RewriteOptions::default() };
+            let whole = run_chunked(&bytes, &[], &comp, o);
+            let chunked = run_chunked(&bytes, &cuts_for(bytes.len(), cut_seed), &comp, o);
+            prop_assert_eq!(&chunked, &whole);
+        }
+    }
+}
+
+/// Pieces of RAPID that reach deep into the scanner's states when shuffled.
+const SOUP: &[&str] = &[
+    "MoveAbsJ ",
+    "moveabsj",
+    "[[",
+    "[",
+    "]",
+    "]]",
+    ",",
+    ", ",
+    ";",
+    "\n",
+    "\r\n",
+    " ",
+    "!",
+    "\"",
+    "\"\"",
+    "CONST ",
+    "VAR ",
+    "PERS ",
+    "LOCAL ",
+    "TASK ",
+    "jointtarget ",
+    "j1",
+    "j2",
+    " := ",
+    ":=",
+    ":",
+    "{",
+    "}",
+    "{2}",
+    "(",
+    ")",
+    "\\",
+    "\\Conc",
+    "\\ID:=3",
+    ".",
+    "-",
+    "+",
+    "1.5",
+    "10",
+    "9E9",
+    "9E+09",
+    "E",
+    "e-",
+    ".5",
+    "5.",
+    "PROC p()",
+    "ENDPROC",
+    "ENDMODULE",
+    "CJointT()",
+    "[[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]]",
+    "[[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]]",
+    "\u{e9}",
+    "\u{feff}",
+    "\u{0}",
+    "\u{ff}",
+];
