@@ -2,17 +2,65 @@
 //! statements with compensation (statements/s), a generated 100k-statement program with
 //! half MoveAbsJ, and the shared stress program repeated to 10 MB. Input is streamed in
 //! 64 KiB chunks, as the daemon and `abscomp rewrite` do. Figures: `benches/README.md`.
+//!
+//! Time is the benchmark thread's time on a CPU (`/proc/thread-self/schedstat`), not wall
+//! time: the 2 cores are shared with other builds, and the targets are "on one core".
+//! Where schedstat is not readable it falls back to wall time.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
 use abscomp::compensate::{Compensator, Settings};
 use abscomp::config::ParamFile;
 use abscomp::kinematics::{ErrorParams, RobotModel};
-use abscomp::rapid::{RewriteOptions, StreamRewriter};
+use abscomp::rapid::{scan_targets, RewriteOptions, StreamRewriter};
 use abscomp::sim::Rng;
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+/// Nanoseconds this thread has spent on a CPU, or wall nanoseconds since the first call
+/// where the kernel does not say.
+fn thread_ns() -> u64 {
+    static EPOCH: OnceLock<Instant> = OnceLock::new();
+    let epoch = *EPOCH.get_or_init(Instant::now);
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .filter(|&ns| ns > 0)
+        .unwrap_or_else(|| epoch.elapsed().as_nanos() as u64)
+}
+
+/// Criterion measurement of on-CPU thread time.
+struct CpuTime;
+
+/// Formats durations like criterion's wall time.
+static WALL: WallTime = WallTime;
+
+impl Measurement for CpuTime {
+    type Intermediate = u64;
+    type Value = Duration;
+    fn start(&self) -> u64 {
+        thread_ns()
+    }
+    fn end(&self, i: u64) -> Duration {
+        Duration::from_nanos(thread_ns().saturating_sub(i))
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL.formatter()
+    }
+}
 
 /// Chunk size of the streaming runs, bytes.
 const CHUNK_BYTES: usize = 64 * 1024;
@@ -101,7 +149,7 @@ fn shared_stress() -> Option<Vec<u8>> {
     std::fs::read(dir.join("reference").join("rapid-stress.mod")).ok()
 }
 
-fn bench_rapid(c: &mut Criterion) {
+fn bench_rapid(c: &mut Criterion<CpuTime>) {
     let comp = table_ii();
     let mut g = c.benchmark_group("rapid");
 
@@ -156,6 +204,10 @@ fn bench_rapid(c: &mut Criterion) {
     g.bench_function("moveabsj_20k_statements", |b| {
         b.iter(|| stream(&moves, &comp))
     });
+    // The same without compensation: the scanner's own cost.
+    g.bench_function("moveabsj_20k_scan_only", |b| {
+        b.iter(|| scan_targets(&moves).unwrap().targets.len())
+    });
 
     // The generated 100k-statement program, half MoveAbsJ.
     let half = program(100_000, 2, &comp);
@@ -195,7 +247,7 @@ fn bench_rapid(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(10);
+    config = Criterion::default().with_measurement(CpuTime).sample_size(10);
     targets = bench_rapid
 }
 criterion_main!(benches);
