@@ -48,19 +48,24 @@ pub fn format_deg(value_deg: f64, decimals: usize) -> String {
         // Not a joint value; print it plainly rather than fail.
         return format!("{value_deg}");
     };
-    let pow = 10u64.pow(d as u32);
-    let mut text = String::with_capacity(12);
+    // Digits of `n`, least significant first, with at least `d + 1` of them (`0.0012`).
+    let mut rev = [0u8; 24];
+    let mut len = 0;
+    let mut m = n;
+    while len < rev.len() && (m > 0 || len <= d) {
+        rev[len] = b'0' + (m % 10) as u8;
+        m /= 10;
+        len += 1;
+    }
+    let mut text = String::with_capacity(len + 2);
     if value_deg.is_sign_negative() && n > 0 {
         text.push('-');
     }
-    text.push_str(&(n / pow).to_string());
-    if d > 0 {
-        let frac = (n % pow).to_string();
-        text.push('.');
-        for _ in frac.len()..d {
-            text.push('0');
+    for (i, &c) in rev[..len].iter().enumerate().rev() {
+        text.push(char::from(c));
+        if i == d && d > 0 {
+            text.push('.');
         }
-        text.push_str(&frac);
     }
     text
 }

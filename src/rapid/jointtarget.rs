@@ -124,10 +124,10 @@ pub(crate) fn parse_literal(cur: &mut Cursor<'_>) -> Result<JointLiteral, ParseF
     let open = cur.expect(b'[', "`[` opening a jointtarget")?;
     let (line, col) = (open.line, open.col);
     cur.expect(b'[', "`[` opening the robot axes of a jointtarget")?;
-    let rax = parse_six(cur, |k| format!("rax_{}", k + 1))?;
+    let rax = parse_six(cur, &|k| format!("rax_{}", k + 1))?;
     cur.expect(b',', "`,` between the robot and external axes")?;
     cur.expect(b'[', "`[` opening the external axes")?;
-    let eax = parse_six(cur, |k| EAX_NAMES[k].to_string())?;
+    let eax = parse_six(cur, &|k| EAX_NAMES[k].to_string())?;
     cur.expect(b']', "`]` closing the jointtarget")?;
     Ok(JointLiteral {
         line,
@@ -137,10 +137,11 @@ pub(crate) fn parse_literal(cur: &mut Cursor<'_>) -> Result<JointLiteral, ParseF
     })
 }
 
-/// Six comma-separated signed numbers and the closing `]`.
+/// Six comma-separated signed numbers and the closing `]`; `name(k)` names value `k` in
+/// messages (only built on failure).
 fn parse_six(
     cur: &mut Cursor<'_>,
-    name: impl Fn(usize) -> String,
+    name: &dyn Fn(usize) -> String,
 ) -> Result<[NumLit; 6], ParseFail> {
     let mut out = [NumLit {
         start: 0,
@@ -163,7 +164,7 @@ fn parse_six(
                 _ => return Err(cur.fail(&format!("`,` before {}", name(k)))),
             }
         }
-        *slot = parse_signed(cur, &name(k))?;
+        *slot = parse_signed(cur, &|| name(k))?;
     }
     match cur.peek() {
         Some(t) if t.is(b']') => {
@@ -179,12 +180,12 @@ fn parse_six(
     }
 }
 
-/// An optional `+`/`-` and a number literal.
-fn parse_signed(cur: &mut Cursor<'_>, what: &str) -> Result<NumLit, ParseFail> {
+/// An optional `+`/`-` and a number literal; `what()` names it in messages.
+fn parse_signed(cur: &mut Cursor<'_>, what: &dyn Fn() -> String) -> Result<NumLit, ParseFail> {
     let first = cur
         .peek()
         .copied()
-        .ok_or_else(|| cur.fail(&format!("a number for {what}")))?;
+        .ok_or_else(|| cur.fail(&format!("a number for {}", what())))?;
     let mut negative = false;
     if first.is(b'-') || first.is(b'+') {
         negative = first.is(b'-');
@@ -192,7 +193,7 @@ fn parse_signed(cur: &mut Cursor<'_>, what: &str) -> Result<NumLit, ParseFail> {
     }
     let tok = match cur.peek() {
         Some(t) if t.kind == (TokKind::Number { ok: true }) => *t,
-        _ => return Err(cur.fail(&format!("a number for {what}"))),
+        _ => return Err(cur.fail(&format!("a number for {}", what()))),
     };
     cur.bump();
     let text = cur.text_of(&tok);

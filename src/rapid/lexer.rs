@@ -281,6 +281,16 @@ impl Lexer {
                         return Some(self.token(TokKind::Ident));
                     }
                 }
+                State::Num(NumPart::Int | NumPart::Frac | NumPart::Exp) if b.is_ascii_digit() => {
+                    // Digit runs are the bulk of a target: take them at once (ASCII: one
+                    // column each).
+                    let n = buf[i..]
+                        .iter()
+                        .position(|c| !c.is_ascii_digit())
+                        .unwrap_or(buf.len() - i);
+                    self.pos += n as u64;
+                    self.col += n as u64;
+                }
                 State::Num(part) => {
                     let next = match (part, b) {
                         (NumPart::Int, b'0'..=b'9') => Some(NumPart::Int),

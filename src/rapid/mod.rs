@@ -11,7 +11,7 @@
 //! - `keyword`: the few keywords the rewriter acts on, case-insensitive.
 //! - `names`: the declared `jointtarget` names by scope, and what the stream did to them.
 //! - `statement`: reading a held `MoveAbsJ` or declaration once its `;` has arrived.
-//! - [`format`]: printing the new numbers (fixed decimals, at most 7 significant digits).
+//! - [`format`](mod@format): printing the new numbers (fixed decimals, at most 7 significant digits).
 //! - [`finding`]: targets text cannot reach, and the [`Policy`] (`reject` | `warn`).
 //! - [`error`]: [`RewriteError`], a kind plus line and column.
 //! - [`rewriter`]: [`StreamRewriter`], the streaming state machine and its emission.

@@ -118,7 +118,11 @@ fn compensate_literal(
     let text = |s: u64, e: u64| {
         let a = (s - cur.origin) as usize;
         let b = (e - cur.origin) as usize;
-        String::from_utf8_lossy(cur.text.get(a..b).unwrap_or(&[])).into_owned()
+        let bytes = cur.text.get(a..b).unwrap_or(&[]);
+        match std::str::from_utf8(bytes) {
+            Ok(t) => t.to_owned(),
+            Err(_) => String::from_utf8_lossy(bytes).into_owned(),
+        }
     };
     let old_rax: [String; 6] = std::array::from_fn(|k| text(lit.rax[k].start, lit.rax[k].end));
     let Some(comp) = ctx.comp else {
