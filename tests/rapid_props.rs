@@ -71,8 +71,9 @@ fn target(rng: &mut Rng, nl: &str) -> String {
     format!("[[{}],[{}]]", rax.join(&sep), eax.join(","))
 }
 
-/// A random program: declarations, moves of every kind, comments, strings, other code.
-fn program(seed: u64) -> String {
+/// A random program: declarations, moves of every kind, comments, strings, other code;
+/// with `findings`, also targets text cannot reach (undeclared names, assignments).
+fn program(seed: u64, findings: bool) -> String {
     let mut rng = Rng::new(seed);
     let nl = if rng.below(3) == 0 { "\r\n" } else { "\n" };
     let mut s = String::new();
@@ -162,6 +163,20 @@ fn program(seed: u64) -> String {
                 target(&mut rng, nl)
             ),
             9 => format!("    MoveExtJ {}, v100, fine;", target(&mut rng, nl)),
+            10 if findings && !names.is_empty() => {
+                let n = names[rng.below(names.len())].clone();
+                pick(
+                    &mut rng,
+                    &[
+                        &format!("    {n}.robax.rax_2 := -14;"),
+                        &format!("    {n} := CJointT();"),
+                        "    MoveAbsJ jNowhere, v100, fine, tool0;",
+                        "    MoveAbsJ CalcJointT(pX, tool0), v100, fine, tool0;",
+                        &format!("    MoveAbsJ {n}{{2}}, v100, fine, tool0;"),
+                    ],
+                )
+                .to_string()
+            }
             _ => format!("    WaitTime 0.5;{nl}    nCount := nCount + 1;"),
         };
         s.push_str(&line);
@@ -190,7 +205,7 @@ proptest! {
 
     #[test]
     fn random_programs_give_the_same_result_in_random_chunks(seed in any::<u64>(), cut_seed in any::<u64>()) {
-        let src = program(seed);
+        let src = program(seed, true);
         let comp = table_ii();
         for policy in [Policy::Reject, Policy::Warn] {
             let o = RewriteOptions { policy, ..RewriteOptions::default() };
@@ -202,7 +217,7 @@ proptest! {
 
     #[test]
     fn random_programs_change_only_target_numbers(seed in any::<u64>()) {
-        let src = program(seed);
+        let src = program(seed, false);
         let comp = table_ii();
         let out = rewrite_all(src.as_bytes(), &comp, RewriteOptions::default());
         let out = match out {
