@@ -19,21 +19,21 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
+    Rewrite(rewrite::Args),
     /// Forward kinematics: joint CSV (q1..q6, deg) on stdin, measured point CSV (mm) on stdout.
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
     Compensate(compensate::Args),
-    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
-    Rewrite(rewrite::Args),
 }
 
 /// Parses the command line and runs the subcommand.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Rewrite(a) => rewrite::run(a),
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
-        Command::Rewrite(a) => rewrite::run(a),
     };
     match result {
         Ok(code) => code,
