@@ -3,8 +3,9 @@
 
 use std::fmt;
 
-/// What to do with a [`Finding`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+/// What to do with a [`Finding`]. In config files: `"reject"` or `"warn"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Policy {
     /// A finding is an error naming its line; nothing more is emitted.
     #[default]
@@ -98,5 +99,26 @@ impl fmt::Display for Finding {
             "line {}, column {}: {}: {}",
             self.line, self.column, self.kind, self.message
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn policy_reads_from_text_and_config() {
+        assert_eq!("warn".parse::<Policy>(), Ok(Policy::Warn));
+        assert_eq!("reject".parse::<Policy>(), Ok(Policy::Reject));
+        assert!("Reject".parse::<Policy>().is_err());
+        assert_eq!(Policy::default(), Policy::Reject);
+        #[derive(serde::Deserialize)]
+        struct Cfg {
+            policy: Policy,
+        }
+        let c: Cfg = toml::from_str("policy = \"warn\"").unwrap();
+        assert_eq!(c.policy, Policy::Warn);
+        assert!(toml::from_str::<Cfg>("policy = \"maybe\"").is_err());
+        assert_eq!(Policy::Warn.to_string(), "warn");
     }
 }
