@@ -9,6 +9,7 @@ mod fk;
 mod identify;
 pub mod io;
 mod plan;
+mod rewrite;
 mod simulate;
 mod tool_offset;
 
@@ -22,6 +23,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
+    Rewrite(rewrite::Args),
     /// Forward kinematics: joint CSV (q1..q6, deg) on stdin, measured point CSV (mm) on stdout.
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
@@ -40,6 +43,7 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Rewrite(a) => rewrite::run(a),
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
         Command::Identify(a) => identify::run(a),
