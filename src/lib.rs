@@ -10,11 +10,17 @@
 //! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
 //!   checks and typed refusals.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
+//! - [`daemon`]: `abscomp serve`, between the OLP sender and the controller
+//!   (`protocol/PROTOCOL.md`).
+//! - [`mock`]: `abscomp mock-controller`, the controller side of the protocol with a
+//!   simulated robot and a ledger of what it executed.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
 //! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
 
 pub mod compensate;
 pub mod config;
+pub mod daemon;
 pub mod kinematics;
+pub mod mock;
 pub mod sim;

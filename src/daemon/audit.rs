@@ -1,0 +1,171 @@
+//! The audit log: one JSON object per line for every target the daemon rewrote, written and
+//! flushed before the rewritten statement is forwarded, so that everything that reached the
+//! controller is on record.
+
+use serde::Serialize;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use crate::compensate::Mode;
+
+/// One rewritten target.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AuditRecord<'a> {
+    /// When it was rewritten, RFC 3339 UTC with milliseconds.
+    pub time: String,
+    /// The session number (counts from 1 since the daemon started).
+    pub session: u64,
+    /// The sender's address.
+    pub peer: &'a str,
+    /// 1-based line of the target in the sender's stream.
+    pub line: u64,
+    /// 1-based column of the target.
+    pub column: u64,
+    /// The target's name for a declaration, none for an inline target.
+    pub name: Option<&'a str>,
+    /// The six joint values as the sender wrote them, degrees.
+    pub old_rax: &'a [String; 6],
+    /// The six joint values forwarded, degrees.
+    pub new_rax: &'a [String; 6],
+    /// Predicted distance of the measured point from nominal after compensation, mm.
+    pub residual_mm: f64,
+    /// Predicted flange orientation error after compensation, rad.
+    pub orientation_residual_rad: f64,
+    /// SHA-256 of the parameter file used for this statement.
+    pub params_sha256: &'a str,
+    /// The compensation mode.
+    pub mode: Mode,
+}
+
+/// The audit log file, shared by the sessions (one at a time) and safe to call from any.
+#[derive(Debug)]
+pub struct AuditLog {
+    /// Where it is, for messages.
+    path: PathBuf,
+    /// The open file, appended to.
+    file: Mutex<BufWriter<File>>,
+}
+
+impl AuditLog {
+    /// Opens (creating if needed) `path` for appending.
+    pub fn open(path: &Path) -> std::io::Result<AuditLog> {
+        let file = OpenOptions::new().create(true).append(true).open(path)?;
+        Ok(AuditLog {
+            path: path.to_path_buf(),
+            file: Mutex::new(BufWriter::new(file)),
+        })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes `records` and flushes them to the file. An error means they may not be on
+    /// record, and the caller must not forward what they describe.
+    pub fn write_all(&self, records: &[AuditRecord<'_>]) -> std::io::Result<()> {
+        if records.is_empty() {
+            return Ok(());
+        }
+        let mut file = self
+            .file
+            .lock()
+            .map_err(|_| std::io::Error::other("audit log lock poisoned"))?;
+        for r in records {
+            serde_json::to_writer(&mut *file, r)?;
+            file.write_all(b"\n")?;
+        }
+        file.flush()
+    }
+}
+
+/// `t` as RFC 3339 UTC with milliseconds, e.g. `2026-12-13T09:42:06.123Z`.
+pub fn rfc3339_utc(t: SystemTime) -> String {
+    let since = t.duration_since(UNIX_EPOCH).unwrap_or_default();
+    let secs = since.as_secs();
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let (y, m, d) = civil_from_days(days);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60,
+        since.subsec_millis()
+    )
+}
+
+/// The proleptic Gregorian date of a day count since 1970-01-01 (H. Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn timestamps_match_known_dates() {
+        let at = |s: u64, ms: u64| UNIX_EPOCH + Duration::from_millis(s * 1000 + ms);
+        assert_eq!(rfc3339_utc(at(0, 0)), "1970-01-01T00:00:00.000Z");
+        assert_eq!(rfc3339_utc(at(951_782_400, 5)), "2000-02-29T00:00:00.005Z");
+        assert_eq!(
+            rfc3339_utc(at(1_781_343_726, 999)),
+            "2026-06-13T09:42:06.999Z"
+        );
+        assert_eq!(
+            rfc3339_utc(at(4_107_542_399, 0)),
+            "2100-02-28T23:59:59.000Z"
+        );
+    }
+
+    #[test]
+    fn records_are_one_json_object_per_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("audit.jsonl");
+        let log = AuditLog::open(&path).unwrap();
+        let old = ["1", "2", "3", "4", "5", "6"].map(String::from);
+        let new = ["1.0001", "2", "3", "4", "5", "6.0002"].map(String::from);
+        let rec = AuditRecord {
+            time: rfc3339_utc(SystemTime::now()),
+            session: 3,
+            peer: "127.0.0.1:4000",
+            line: 17,
+            column: 5,
+            name: Some("j1"),
+            old_rax: &old,
+            new_rax: &new,
+            residual_mm: 1e-7,
+            orientation_residual_rad: 2e-9,
+            params_sha256: "ab",
+            mode: Mode::Pose,
+        };
+        log.write_all(&[rec.clone(), AuditRecord { name: None, ..rec }])
+            .unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let rows: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[0]["line"], 17);
+        assert_eq!(rows[0]["name"], "j1");
+        assert_eq!(rows[1]["name"], serde_json::Value::Null);
+        assert_eq!(rows[0]["new_rax"][5], "6.0002");
+        assert_eq!(rows[0]["mode"], "pose");
+        assert_eq!(rows[0]["params_sha256"], "ab");
+    }
+}

@@ -1,0 +1,31 @@
+//! The daemon (`abscomp serve`): it stands between the OLP sender and the robot
+//! controller, compensates every `MoveAbsJ` target on the way, and passes the controller's
+//! replies back unchanged. The wire protocol is `protocol/PROTOCOL.md`.
+//!
+//! # Layout
+//!
+//! - [`server`]: the accept loop ([`server::run`]): allow list, exclusive control (one
+//!   sender at a time), the upstream connection per session, clean stop.
+//! - [`session`]: one session, generic over its two byte streams: the uplink through the
+//!   rewriter with backpressure, the downlink unchanged, half-close and the last line.
+//! - [`codec`]: the raw line codec (endings kept, length limit).
+//! - [`rewrite`]: the narrow seam to the RAPID rewriter.
+//! - [`reload`]: the parameter file in force, swapped whole on SIGHUP.
+//! - [`audit`]: the audit log, one JSON line per rewritten target.
+//! - [`allow`]: the CIDR allow list.
+//! - [`reply`]: the daemon's own lines to the sender (`ABSCOMP ERR …`).
+//!
+//! Safety rules, in one place: nothing partial, reordered or duplicated is forwarded; a
+//! refused statement and everything after it stay with the daemon; a rewritten target is
+//! on record in the audit log before it is forwarded.
+
+pub mod allow;
+pub mod audit;
+pub mod codec;
+pub mod reload;
+pub mod reply;
+pub mod rewrite;
+pub mod server;
+pub mod session;
+
+pub use server::{run, Daemon, DaemonError};

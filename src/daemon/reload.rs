@@ -1,0 +1,155 @@
+//! The parameter file in force, and its reload on SIGHUP. A reload validates the new file
+//! first; a bad file keeps the old one and says why. Sessions take a snapshot ([`Arc`])
+//! before each chunk they feed to the rewriter, so every statement is compensated with
+//! exactly one file version and a new file applies from the next statement.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use tokio::sync::watch;
+
+use crate::compensate::{Compensator, Settings};
+use crate::config::{ParamFile, ParamFileError};
+use crate::kinematics::RobotModel;
+
+/// One version of the parameter file, ready to compensate with.
+#[derive(Debug)]
+pub struct Snapshot {
+    /// The compensator built from it.
+    pub compensator: Compensator,
+    /// SHA-256 of the file's bytes, hex, as the audit log records it.
+    pub sha256: String,
+    /// 1 for the file loaded at start, then one more per successful reload.
+    pub version: u64,
+}
+
+/// The parameter file in force and how to rebuild it.
+#[derive(Debug)]
+pub struct ParamsCell {
+    /// The file, re-read on reload.
+    path: PathBuf,
+    /// The robot, fixed for the daemon's life.
+    robot: RobotModel,
+    /// Mode and limits, fixed for the daemon's life.
+    settings: Settings,
+    /// Publishes each new version to the sessions.
+    tx: watch::Sender<Arc<Snapshot>>,
+}
+
+impl ParamsCell {
+    /// Loads and validates `path`; refuses to start without a valid file.
+    pub fn load(
+        path: &Path,
+        robot: RobotModel,
+        settings: Settings,
+    ) -> Result<ParamsCell, ParamFileError> {
+        let file = ParamFile::load(path)?;
+        let first = Snapshot {
+            compensator: Compensator::new(&robot, &file, settings),
+            sha256: file.sha256,
+            version: 1,
+        };
+        let (tx, _) = watch::channel(Arc::new(first));
+        Ok(ParamsCell {
+            path: path.to_path_buf(),
+            robot,
+            settings,
+            tx,
+        })
+    }
+
+    /// The version in force.
+    pub fn current(&self) -> Arc<Snapshot> {
+        self.tx.borrow().clone()
+    }
+
+    /// A receiver that sees every new version.
+    pub fn subscribe(&self) -> watch::Receiver<Arc<Snapshot>> {
+        self.tx.subscribe()
+    }
+
+    /// The parameter file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Re-reads the file. On success the new version applies from the next statement; on
+    /// failure the old one stays and the error says why.
+    pub fn reload(&self) -> Result<Arc<Snapshot>, ParamFileError> {
+        let file = ParamFile::load(&self.path)?;
+        let next = Arc::new(Snapshot {
+            compensator: Compensator::new(&self.robot, &file, self.settings),
+            sha256: file.sha256,
+            version: self.current().version + 1,
+        });
+        self.tx.send_replace(next.clone());
+        Ok(next)
+    }
+
+    /// [`ParamsCell::reload`] with the outcome logged, as SIGHUP does it.
+    pub fn reload_logged(&self) {
+        let old = self.current();
+        match self.reload() {
+            Ok(new) => tracing::info!(
+                path = %self.path.display(),
+                version = new.version,
+                sha256 = %new.sha256,
+                previous_sha256 = %old.sha256,
+                "reloaded parameter file"
+            ),
+            Err(e) => tracing::warn!(
+                path = %self.path.display(),
+                kept_version = old.version,
+                kept_sha256 = %old.sha256,
+                "reload refused, keeping the previous parameter file: {e}"
+            ),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = "[errors]\nda_mm = [0,0,0,0,0,0,0]\ndd_mm = [0,0,0,0,0,0,0]\n\
+        dalpha_rad = [0,0,0,0,0,0,0]\ndtheta_rad = [0,0,0,0,0,0,0]\ndbeta_rad = 0\n";
+
+    #[test]
+    fn a_bad_file_keeps_the_old_version_and_a_good_one_replaces_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.toml");
+        std::fs::write(&path, GOOD).unwrap();
+        let cell = ParamsCell::load(&path, RobotModel::irb120(), Settings::default()).unwrap();
+        let mut rx = cell.subscribe();
+        let first = cell.current();
+        assert_eq!(first.version, 1);
+
+        std::fs::write(&path, GOOD.replace("dbeta_rad = 0", "dbeta_rad = nan")).unwrap();
+        let e = cell.reload().unwrap_err().to_string();
+        assert!(e.contains("dbeta_rad"), "{e}");
+        assert!(!rx.has_changed().unwrap());
+        assert_eq!(cell.current().sha256, first.sha256);
+
+        let second = GOOD.replace("dbeta_rad = 0", "dbeta_rad = 2e-4");
+        std::fs::write(&path, &second).unwrap();
+        let next = cell.reload().unwrap();
+        assert_eq!(next.version, 2);
+        assert!(rx.has_changed().unwrap());
+        assert_eq!(
+            rx.borrow_and_update().sha256,
+            crate::config::sha256_hex(second.as_bytes())
+        );
+        assert_ne!(next.sha256, first.sha256);
+    }
+
+    #[test]
+    fn the_daemon_does_not_start_without_a_valid_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = ParamsCell::load(
+            &dir.path().join("missing.toml"),
+            RobotModel::irb120(),
+            Settings::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("missing.toml"));
+    }
+}

@@ -1,0 +1,573 @@
+//! The controller side's statement interpreter, exactly as `protocol/rapid/AbsCompServer.mod`
+//! does it (`protocol/PROTOCOL.md`, "What the controller executes"), so that the mock
+//! behaves like the real module:
+//!
+//! - the `%%%` header and the framing lines (`MODULE`, `PROC`, `ENDPROC`, `ENDMODULE`, …)
+//!   are skipped;
+//! - a `jointtarget` declaration with a literal value is kept in a table; other
+//!   declarations are skipped;
+//! - `MoveAbsJ` with an inline target, or a name from the table, is executed;
+//! - anything else, and any target it cannot resolve, is an error: the interpreter then
+//!   halts and executes nothing more on this connection;
+//! - an unterminated statement at the end of the stream is dropped, never executed.
+//!
+//! Input is bytes in any split; lines end at `\n` (a `\r` before it is ignored).
+
+use std::collections::HashMap;
+
+/// Longest line the interpreter accepts, bytes (as the daemon's default limit).
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+/// Most tokens in one statement (a statement of 64 KiB has far fewer).
+pub const MAX_TOKENS: usize = 16 * 1024;
+
+/// What the interpreter asks the controller to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// Move to `q_deg`.
+    Move {
+        /// 1-based count of moves on this connection.
+        n: u64,
+        /// 1-based line of the statement's `;`.
+        line: u64,
+        /// The joint values as received, degrees.
+        q_deg: [f64; 6],
+    },
+    /// The statement ending on `line` cannot be executed; the interpreter has halted.
+    Error {
+        /// 1-based line.
+        line: u64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A declared `jointtarget`, as the table keeps it.
+#[derive(Clone, Debug, PartialEq)]
+enum Declared {
+    /// Declared with a literal value: the robot axes, degrees.
+    Value([f64; 6]),
+    /// Declared without a value (a RAPID `VAR` then holds zeros: never moved to).
+    NoValue,
+    /// An array: its elements are not addressable from the stream.
+    Array,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Token {
+    /// Identifier, keyword or number text.
+    Word(String),
+    /// A string literal (its content does not matter here).
+    Str,
+    /// `:=`.
+    Assign,
+    /// Any other single character.
+    Punct(u8),
+}
+
+/// The statement interpreter of one connection.
+#[derive(Debug)]
+pub struct Interpreter {
+    /// Joint limits `(min, max)`, degrees.
+    limits_deg: [(f64, f64); 6],
+    /// Declared jointtargets, by upper-case name.
+    table: HashMap<String, Declared>,
+    /// The current line's bytes so far.
+    partial: Vec<u8>,
+    /// Lines completed so far.
+    line: u64,
+    /// Tokens of the statement in progress.
+    tokens: Vec<Token>,
+    /// Inside the `%%%` … `%%%` header.
+    in_header: bool,
+    /// An error happened: nothing more is executed.
+    halted: bool,
+    /// Moves executed.
+    moves: u64,
+}
+
+impl Interpreter {
+    /// An interpreter for a robot with these joint limits (degrees).
+    pub fn new(limits_deg: [(f64, f64); 6]) -> Interpreter {
+        Interpreter {
+            limits_deg,
+            table: HashMap::new(),
+            partial: Vec::new(),
+            line: 0,
+            tokens: Vec::new(),
+            in_header: false,
+            halted: false,
+            moves: 0,
+        }
+    }
+
+    /// Moves executed so far.
+    pub fn moves(&self) -> u64 {
+        self.moves
+    }
+
+    /// Whether an error stopped execution.
+    pub fn halted(&self) -> bool {
+        self.halted
+    }
+
+    /// Takes the next bytes of the stream; appends what to do to `actions`.
+    pub fn push(&mut self, mut bytes: &[u8], actions: &mut Vec<Action>) {
+        while let Some(lf) = bytes.iter().position(|b| *b == b'\n') {
+            self.partial.extend_from_slice(&bytes[..lf]);
+            bytes = &bytes[lf + 1..];
+            let line = std::mem::take(&mut self.partial);
+            self.end_line(&line, actions);
+            self.partial = line;
+            self.partial.clear();
+        }
+        if self.halted {
+            return;
+        }
+        self.partial.extend_from_slice(bytes);
+        if self.partial.len() > MAX_LINE_BYTES {
+            self.fail(
+                self.line + 1,
+                format!("line longer than {MAX_LINE_BYTES} bytes"),
+                actions,
+            );
+        }
+    }
+
+    /// End of the stream: the last line without a line feed still counts; an unterminated
+    /// statement is dropped.
+    pub fn finish(&mut self, actions: &mut Vec<Action>) {
+        if !self.partial.is_empty() {
+            let line = std::mem::take(&mut self.partial);
+            self.end_line(&line, actions);
+        }
+        self.tokens.clear();
+    }
+
+    fn fail(&mut self, line: u64, reason: String, actions: &mut Vec<Action>) {
+        if !self.halted {
+            actions.push(Action::Error { line, reason });
+        }
+        self.halted = true;
+        self.tokens.clear();
+        self.partial.clear();
+    }
+
+    fn end_line(&mut self, raw: &[u8], actions: &mut Vec<Action>) {
+        self.line += 1;
+        if self.halted {
+            return;
+        }
+        let text = raw.strip_suffix(b"\r").unwrap_or(raw);
+        let trimmed = text.trim_ascii();
+        if self.in_header {
+            self.in_header = trimmed != b"%%%";
+            return;
+        }
+        if self.tokens.is_empty() {
+            if trimmed == b"%%%" {
+                self.in_header = true;
+                return;
+            }
+            if is_framing_line(trimmed) {
+                return;
+            }
+        }
+        let mut i = 0;
+        while i < text.len() {
+            let c = text[i];
+            match c {
+                b'!' => break,
+                b'"' => {
+                    i += 1;
+                    while i < text.len() {
+                        if text[i] == b'"' {
+                            if text.get(i + 1) == Some(&b'"') {
+                                i += 1;
+                            } else {
+                                break;
+                            }
+                        }
+                        i += 1;
+                    }
+                    self.tokens.push(Token::Str);
+                    i += 1;
+                }
+                b';' => {
+                    let tokens = std::mem::take(&mut self.tokens);
+                    self.statement(&tokens, actions);
+                    if self.halted {
+                        return;
+                    }
+                    self.tokens = tokens;
+                    self.tokens.clear();
+                    i += 1;
+                }
+                b':' if text.get(i + 1) == Some(&b'=') => {
+                    self.tokens.push(Token::Assign);
+                    i += 2;
+                }
+                c if c.is_ascii_whitespace() => i += 1,
+                c if is_word_byte(c) => {
+                    let start = i;
+                    let numeric = c.is_ascii_digit() || c == b'.';
+                    i += 1;
+                    while i < text.len() {
+                        let d = text[i];
+                        let exponent_sign = numeric
+                            && (d == b'+' || d == b'-')
+                            && matches!(text[i - 1], b'e' | b'E');
+                        let more = if numeric {
+                            d.is_ascii_alphanumeric() || d == b'.' || exponent_sign
+                        } else {
+                            d.is_ascii_alphanumeric() || d == b'_'
+                        };
+                        if more {
+                            i += 1;
+                        } else {
+                            break;
+                        }
+                    }
+                    let word = String::from_utf8_lossy(&text[start..i]).into_owned();
+                    self.tokens.push(Token::Word(word));
+                }
+                other => {
+                    self.tokens.push(Token::Punct(other));
+                    i += 1;
+                }
+            }
+            if self.tokens.len() > MAX_TOKENS {
+                self.fail(
+                    self.line,
+                    format!("statement longer than {MAX_TOKENS} tokens"),
+                    actions,
+                );
+                return;
+            }
+        }
+    }
+
+    fn statement(&mut self, tokens: &[Token], actions: &mut Vec<Action>) {
+        let line = self.line;
+        if tokens.is_empty() {
+            return;
+        }
+        let mut t = tokens;
+        if matches!(t.first(), Some(Token::Word(w)) if eq(w, "LOCAL") || eq(w, "TASK")) {
+            t = &t[1..];
+        }
+        let result = match t.first() {
+            Some(Token::Word(w)) if eq(w, "CONST") || eq(w, "VAR") || eq(w, "PERS") => {
+                self.declaration(&t[1..]).map(|()| None)
+            }
+            Some(Token::Word(w)) if eq(w, "MOVEABSJ") => self.move_target(&t[1..]).map(Some),
+            Some(Token::Word(w)) => Err(format!("unsupported statement `{w}`")),
+            _ => Err("unsupported statement".to_string()),
+        };
+        match result {
+            Ok(None) => {}
+            Ok(Some(q_deg)) => {
+                self.moves += 1;
+                actions.push(Action::Move {
+                    n: self.moves,
+                    line,
+                    q_deg,
+                });
+            }
+            Err(reason) => self.fail(line, reason, actions),
+        }
+    }
+
+    fn declaration(&mut self, t: &[Token]) -> Result<(), String> {
+        match t.first() {
+            Some(Token::Word(ty)) if eq(ty, "JOINTTARGET") => {}
+            _ => return Ok(()),
+        }
+        let Some(Token::Word(name)) = t.get(1) else {
+            return Err("jointtarget declaration without a name".into());
+        };
+        let key = name.to_ascii_uppercase();
+        match t.get(2) {
+            None => {
+                self.table.insert(key, Declared::NoValue);
+            }
+            Some(Token::Punct(b'{')) => {
+                self.table.insert(key, Declared::Array);
+            }
+            Some(Token::Assign) => {
+                let (rax, used) =
+                    parse_jointtarget(&t[3..]).map_err(|m| format!("jointtarget `{name}`: {m}"))?;
+                if used != t.len() - 3 {
+                    return Err(format!(
+                        "jointtarget `{name}`: only a literal value can be kept"
+                    ));
+                }
+                self.table.insert(key, Declared::Value(rax));
+            }
+            Some(_) => return Err(format!("malformed jointtarget declaration `{name}`")),
+        }
+        Ok(())
+    }
+
+    fn move_target(&self, t: &[Token]) -> Result<[f64; 6], String> {
+        let mut t = t;
+        if matches!(t, [Token::Punct(b'\\'), Token::Word(w), ..] if eq(w, "CONC")) {
+            t = &t[2..];
+            if t.first() == Some(&Token::Punct(b',')) {
+                t = &t[1..];
+            }
+        }
+        let q = match t.first() {
+            Some(Token::Punct(b'[')) => {
+                let (rax, used) = parse_jointtarget(t).map_err(|m| format!("MoveAbsJ: {m}"))?;
+                check_after_target(t.get(used))?;
+                rax
+            }
+            Some(Token::Word(name)) if !name.starts_with(|c: char| c.is_ascii_digit()) => {
+                check_after_target(t.get(1))?;
+                match self.table.get(&name.to_ascii_uppercase()) {
+                    Some(Declared::Value(q)) => *q,
+                    Some(Declared::NoValue) => {
+                        return Err(format!("target `{name}` was declared without a value"))
+                    }
+                    Some(Declared::Array) => {
+                        return Err(format!("target `{name}` is an array"));
+                    }
+                    None => return Err(format!("unknown target `{name}`")),
+                }
+            }
+            _ => return Err("MoveAbsJ without a target".into()),
+        };
+        for (k, v) in q.iter().enumerate() {
+            let (lo, hi) = self.limits_deg[k];
+            if !(lo..=hi).contains(v) {
+                return Err(format!(
+                    "joint {} = {v} is outside its limits [{lo}, {hi}]",
+                    k + 1
+                ));
+            }
+        }
+        Ok(q)
+    }
+}
+
+/// After the target comes the next argument (`,`) or a switch (`\NoEOffs`, `\ID`);
+/// anything else (`{`, `.`, `(`) means an array element, a record component or a call.
+fn check_after_target(next: Option<&Token>) -> Result<(), String> {
+    match next {
+        Some(Token::Punct(b',')) | Some(Token::Punct(b'\\')) => Ok(()),
+        _ => Err("unsupported target: only an inline jointtarget or a declared name".into()),
+    }
+}
+
+/// `[[r1,…,r6],[e1,…,e6]]`, numbers with an optional sign; the robot axes and the tokens
+/// used.
+fn parse_jointtarget(t: &[Token]) -> Result<([f64; 6], usize), String> {
+    let mut i = 0;
+    let expect = |i: &mut usize, c: u8| -> Result<(), String> {
+        if t.get(*i) == Some(&Token::Punct(c)) {
+            *i += 1;
+            Ok(())
+        } else {
+            Err(format!("expected `{}` in the jointtarget", c as char))
+        }
+    };
+    let number = |i: &mut usize| -> Result<f64, String> {
+        let mut sign = 1.0;
+        match t.get(*i) {
+            Some(Token::Punct(b'-')) => {
+                sign = -1.0;
+                *i += 1;
+            }
+            Some(Token::Punct(b'+')) => *i += 1,
+            _ => {}
+        }
+        match t.get(*i) {
+            Some(Token::Word(w)) => {
+                *i += 1;
+                w.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .map(|v| sign * v)
+                    .ok_or_else(|| format!("`{w}` is not a number"))
+            }
+            _ => Err("expected a number in the jointtarget".into()),
+        }
+    };
+    let mut rax = [0.0; 6];
+    expect(&mut i, b'[')?;
+    for part in 0..2 {
+        if part == 1 {
+            expect(&mut i, b',')?;
+        }
+        expect(&mut i, b'[')?;
+        for k in 0..6 {
+            if k > 0 {
+                expect(&mut i, b',')?;
+            }
+            let v = number(&mut i)?;
+            if part == 0 {
+                rax[k] = v;
+            }
+        }
+        expect(&mut i, b']')?;
+    }
+    expect(&mut i, b']')?;
+    Ok((rax, i))
+}
+
+/// A byte that starts an identifier or a number (`.5` is a number).
+fn is_word_byte(c: u8) -> bool {
+    c.is_ascii_alphanumeric() || c == b'_' || c == b'.'
+}
+
+fn eq(word: &str, keyword: &str) -> bool {
+    word.eq_ignore_ascii_case(keyword)
+}
+
+/// A line that only frames the program: module and routine headers and ends.
+fn is_framing_line(trimmed: &[u8]) -> bool {
+    let text = String::from_utf8_lossy(trimmed);
+    let mut words = text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'));
+    let mut first = words.next().unwrap_or("");
+    if eq(first, "LOCAL") {
+        first = words.find(|w| !w.is_empty()).unwrap_or("");
+    }
+    [
+        "MODULE",
+        "ENDMODULE",
+        "PROC",
+        "ENDPROC",
+        "FUNC",
+        "ENDFUNC",
+        "TRAP",
+        "ENDTRAP",
+    ]
+    .iter()
+    .any(|k| eq(first, k))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::RobotModel;
+
+    fn run_chunks(chunks: &[&[u8]]) -> (Vec<Action>, Interpreter) {
+        let mut it = Interpreter::new(RobotModel::irb120().limits_deg);
+        let mut actions = Vec::new();
+        for c in chunks {
+            it.push(c, &mut actions);
+        }
+        it.finish(&mut actions);
+        (actions, it)
+    }
+
+    fn run(text: &[u8]) -> Vec<Action> {
+        run_chunks(&[text]).0
+    }
+
+    const PROGRAM: &[u8] = b"%%%\r\n  VERSION:1\r\n  LANGUAGE:ENGLISH\r\n%%%\r\n\
+MODULE Cell(SYSMODULE)\r\n\
+  ! MoveAbsJ [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\r\n\
+  CONST string s := \"MoveAbsJ; \"\"x\"\" ! no\";\r\n\
+  LOCAL CONST jointtarget jHome := [[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\r\n\
+  TASK PERS jointtarget jB := [[10, -20.5, +30, 1.5E1, .5, 5.],[9E+09,9e9,9E+9,9E9,9E9,9E9]];\r\n\
+  CONST speeddata vF := [1000,500,5000,1000];\r\n\
+  PROC main()\r\n\
+    MoveAbsJ jHome, v100, fine, tool0;\r\n\
+    moveabsj \\Conc, [[1,2,3,4,5,6],\r\n      [9E9,9E9,9E9,9E9,9E9,9E9]]\\NoEOffs, vF, z10, tool0\\WObj:=wobj0;\r\n\
+    MOVEABSJ jb\\ID:=3, v100, fine, tool0; MoveAbsJ jHome, v100, fine, tool0;\r\n\
+  ENDPROC\r\n\
+ENDMODULE";
+
+    #[test]
+    fn a_linear_program_executes_inline_and_named_moves_in_order() {
+        let actions = run(PROGRAM);
+        assert_eq!(
+            actions,
+            vec![
+                Action::Move {
+                    n: 1,
+                    line: 12,
+                    q_deg: [0.0, 0.0, 0.0, 0.0, 30.0, 0.0]
+                },
+                Action::Move {
+                    n: 2,
+                    line: 14,
+                    q_deg: [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+                },
+                Action::Move {
+                    n: 3,
+                    line: 15,
+                    q_deg: [10.0, -20.5, 30.0, 15.0, 0.5, 5.0]
+                },
+                Action::Move {
+                    n: 4,
+                    line: 15,
+                    q_deg: [0.0, 0.0, 0.0, 0.0, 30.0, 0.0]
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn any_split_gives_the_same_actions() {
+        let whole = run(PROGRAM);
+        for size in [1, 2, 3, 7, 64] {
+            let chunks: Vec<&[u8]> = PROGRAM.chunks(size).collect();
+            assert_eq!(run_chunks(&chunks).0, whole, "chunks of {size}");
+        }
+    }
+
+    #[test]
+    fn an_unsupported_statement_halts_everything_after_it() {
+        let a = run(b"MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n\
+IF b\n  MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n\
+MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n");
+        assert_eq!(a.len(), 2);
+        assert!(matches!(&a[1], Action::Error { line: 3, reason } if reason.contains("`IF`")));
+    }
+
+    #[test]
+    fn unresolvable_targets_are_errors() {
+        let cases: [(&[u8], &str); 6] = [
+            (b"MoveAbsJ jX, v1, fine, t;", "unknown target `jX`"),
+            (b"VAR jointtarget j;\nMoveAbsJ j, v1, fine, t;", "without a value"),
+            (
+                b"CONST jointtarget a{2} := [[[1,2,3,4,5,6],[0,0,0,0,0,0]],[[1,2,3,4,5,6],[0,0,0,0,0,0]]];\nMoveAbsJ a{1}, v1, fine, t;",
+                "unsupported target",
+            ),
+            (b"MoveAbsJ p.robax, v1, fine, t;", "unsupported target"),
+            (b"MoveAbsJ CJointT(), v1, fine, t;", "unsupported target"),
+            (
+                b"MoveAbsJ [[1,2,3,4,5],[0,0,0,0,0,0]], v1, fine, t;",
+                "expected `,`",
+            ),
+        ];
+        for (text, want) in cases {
+            let a = run(text);
+            let last = a.last().unwrap();
+            assert!(
+                matches!(last, Action::Error { reason, .. } if reason.contains(want)),
+                "{}: {a:?}",
+                String::from_utf8_lossy(text)
+            );
+            assert!(!a.iter().any(|x| matches!(x, Action::Move { .. })));
+        }
+    }
+
+    #[test]
+    fn a_target_outside_the_joint_limits_is_not_executed() {
+        let a = run(b"MoveAbsJ [[0,111,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1, fine, t;\n");
+        assert!(matches!(&a[..], [Action::Error { reason, .. }] if reason.contains("joint 2")));
+    }
+
+    #[test]
+    fn an_unterminated_statement_at_the_end_is_dropped() {
+        let (a, it) = run_chunks(&[
+            b"MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\nMoveAbsJ [[1,2,3",
+        ]);
+        assert_eq!(a.len(), 1);
+        assert_eq!(it.moves(), 1);
+        assert!(!it.halted());
+    }
+}

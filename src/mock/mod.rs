@@ -1,0 +1,45 @@
+//! The mock controller (`abscomp mock-controller`): the controller side of
+//! `protocol/PROTOCOL.md` with a simulated robot, for tests and benches. It interprets the
+//! stream the way the RAPID server module does, moves a robot whose geometry is the "true"
+//! parameter file, and writes what it executed to a ledger the tests judge the daemon by.
+//!
+//! # Layout
+//!
+//! - [`server`]: the accept loop (one connection after another) and the replies
+//!   (`ACK`, `ERR`, `DONE`), with the fault switches `--fail-after` and `--ack-delay-ms`.
+//! - [`interpreter`]: what the controller side executes: declarations and `MoveAbsJ`, in
+//!   stream order; anything else halts it.
+//! - [`ledger`]: the CSV record, one flushed row per move.
+
+pub mod interpreter;
+pub mod ledger;
+pub mod server;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::config::ParamFile;
+use crate::kinematics::RobotModel;
+
+pub use server::run;
+
+/// How the mock controller behaves.
+#[derive(Clone, Debug)]
+pub struct MockConfig {
+    /// The true errors and tool: where the robot really goes.
+    pub truth: ParamFile,
+    /// The nominal robot and its joint limits.
+    pub robot: RobotModel,
+    /// Tracker noise per axis (1σ), mm; 0 for exact points.
+    pub noise_mm: f64,
+    /// Seed of the tracker noise.
+    pub seed: u64,
+    /// Drop each connection after this many moves.
+    pub fail_after: Option<u64>,
+    /// Wait this long before each acknowledgement.
+    pub ack_delay: Duration,
+    /// The ledger file (CSV), truncated at start.
+    pub record: Option<PathBuf>,
+    /// A file that receives every byte the mock receives, appended to.
+    pub capture: Option<PathBuf>,
+}

@@ -1,0 +1,188 @@
+//! The mock controller's socket side: one connection after another, each interpreted in
+//! stream order, each move recorded in the ledger and acknowledged.
+
+use sha2::{Digest, Sha256};
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::time::Duration;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
+use tokio_util::sync::CancellationToken;
+use tracing::Instrument;
+
+use super::interpreter::{Action, Interpreter};
+use super::ledger::Ledger;
+use super::MockConfig;
+use crate::kinematics::{deg_to_rad, Kinematics};
+use crate::sim::Tracker;
+
+/// Bytes asked of the kernel per read.
+const READ_CHUNK_BYTES: usize = 16 * 1024;
+
+/// `ACK <n> <line>`: move `n` of this connection, whose statement ended on `line`, is done.
+pub fn ack_line(n: u64, line: u64) -> String {
+    format!("ACK {n} {line}\n")
+}
+
+/// `ERR <line> <reason>`: the statement ending on `line` cannot be executed; nothing more
+/// will be on this connection.
+pub fn error_line(line: u64, reason: &str) -> String {
+    format!("ERR {line} {}\n", reason.replace(['\r', '\n'], " "))
+}
+
+/// `DONE <n>`: end of stream seen; `n` moves were executed. The last line before closing.
+pub fn done_line(n: u64) -> String {
+    format!("DONE {n}\n")
+}
+
+/// The robot, the tracker and the records, kept across connections.
+struct Cell {
+    /// The true robot: where it really goes.
+    truth: Kinematics,
+    /// Joint limits, degrees.
+    limits_deg: [(f64, f64); 6],
+    /// Measurement noise.
+    tracker: Tracker,
+    /// One row per move, if asked.
+    ledger: Option<Ledger>,
+    /// The raw bytes received, if asked.
+    capture: Option<File>,
+}
+
+/// Serves connections one after another on `listener` until `shutdown`. Logs
+/// `listening on ADDR` first.
+pub async fn run(
+    listener: TcpListener,
+    config: MockConfig,
+    shutdown: CancellationToken,
+) -> std::io::Result<()> {
+    let mut cell = Cell {
+        truth: Kinematics::new(&config.robot, &config.truth.errors, config.truth.tool_mm),
+        limits_deg: config.robot.limits_deg,
+        tracker: Tracker::new(config.noise_mm, config.seed),
+        ledger: config.record.as_deref().map(Ledger::create).transpose()?,
+        capture: match &config.capture {
+            Some(p) => Some(OpenOptions::new().create(true).append(true).open(p)?),
+            None => None,
+        },
+    };
+    tracing::info!("listening on {}", listener.local_addr()?);
+    loop {
+        let (stream, peer) = tokio::select! {
+            biased;
+            _ = shutdown.cancelled() => break,
+            r = listener.accept() => match r {
+                Ok(a) => a,
+                Err(e) => {
+                    tracing::error!("accept failed: {e}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+        };
+        let span = tracing::info_span!("connection", peer = %peer);
+        span.in_scope(|| tracing::info!("connected"));
+        tokio::select! {
+            biased;
+            _ = shutdown.cancelled() => break,
+            r = serve(stream, &config, &mut cell).instrument(span.clone()) => match r {
+                Ok(s) => span.in_scope(|| tracing::info!(
+                    moves = s.moves,
+                    bytes = s.bytes,
+                    sha256 = %s.sha256,
+                    dropped = s.dropped,
+                    "connection closed"
+                )),
+                Err(e) => span.in_scope(|| tracing::warn!("connection failed: {e}")),
+            },
+        }
+    }
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// What one connection did.
+struct Served {
+    moves: u64,
+    bytes: u64,
+    sha256: String,
+    dropped: bool,
+}
+
+async fn serve(
+    mut stream: TcpStream,
+    config: &MockConfig,
+    cell: &mut Cell,
+) -> std::io::Result<Served> {
+    let _ = stream.set_nodelay(true);
+    let mut it = Interpreter::new(cell.limits_deg);
+    let mut buf = vec![0u8; READ_CHUNK_BYTES];
+    let mut actions = Vec::new();
+    let mut replies = String::new();
+    let mut hasher = Sha256::new();
+    let mut bytes = 0u64;
+    loop {
+        let n = stream.read(&mut buf).await?;
+        if n == 0 {
+            it.finish(&mut actions);
+        } else {
+            bytes += n as u64;
+            hasher.update(&buf[..n]);
+            if let Some(c) = cell.capture.as_mut() {
+                c.write_all(&buf[..n])?;
+                c.flush()?;
+            }
+            it.push(&buf[..n], &mut actions);
+        }
+        for a in actions.drain(..) {
+            match a {
+                Action::Move { n, line, q_deg } => {
+                    let p = cell.tracker.measure(&cell.truth.point(&deg_to_rad(&q_deg)));
+                    if let Some(l) = cell.ledger.as_mut() {
+                        l.record(&q_deg, &[p.x, p.y, p.z])?;
+                    }
+                    if !config.ack_delay.is_zero() {
+                        stream.write_all(replies.as_bytes()).await?;
+                        replies.clear();
+                        tokio::time::sleep(config.ack_delay).await;
+                    }
+                    replies.push_str(&ack_line(n, line));
+                    if config.fail_after.is_some_and(|f| n >= f) {
+                        stream.write_all(replies.as_bytes()).await?;
+                        tracing::warn!("dropping the connection after {n} moves (--fail-after)");
+                        return Ok(Served {
+                            moves: n,
+                            bytes,
+                            sha256: hex(hasher),
+                            dropped: true,
+                        });
+                    }
+                }
+                Action::Error { line, reason } => {
+                    tracing::warn!(line, "halted: {reason}");
+                    replies.push_str(&error_line(line, &reason));
+                }
+            }
+        }
+        if n == 0 {
+            replies.push_str(&done_line(it.moves()));
+        }
+        if !replies.is_empty() {
+            stream.write_all(replies.as_bytes()).await?;
+            replies.clear();
+        }
+        if n == 0 {
+            stream.shutdown().await?;
+            return Ok(Served {
+                moves: it.moves(),
+                bytes,
+                sha256: hex(hasher),
+                dropped: false,
+            });
+        }
+    }
+}
+
+fn hex(h: Sha256) -> String {
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
