@@ -9,6 +9,8 @@
 //! - [`config`]: the parameter file (TOML) that identification writes and the daemon loads.
 //! - [`compensate`]: joint-target correction (`pose`, `position`, `paper`) with its safety
 //!   checks and typed refusals.
+//! - [`rapid`]: the streaming RAPID scanner and byte-exact rewriter of `MoveAbsJ` targets
+//!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
 //! - [`daemon`]: `abscomp serve`, between the OLP sender and the controller
 //!   (`protocol/PROTOCOL.md`).
@@ -21,6 +23,8 @@
 pub mod compensate;
 pub mod config;
 pub mod daemon;
+pub mod demo;
 pub mod kinematics;
 pub mod mock;
+pub mod rapid;
 pub mod sim;
