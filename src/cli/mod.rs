@@ -7,6 +7,9 @@ use std::process::ExitCode;
 mod compensate;
 mod fk;
 pub mod io;
+mod logging;
+mod mock_controller;
+mod serve;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -22,6 +25,11 @@ enum Command {
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
     Compensate(compensate::Args),
+    /// The daemon: listen for an OLP sender, compensate every MoveAbsJ target on its way to
+    /// the controller, pass the replies back (protocol/PROTOCOL.md).
+    Serve(serve::Args),
+    /// The controller side of the protocol with a simulated robot and a ledger, for tests.
+    MockController(mock_controller::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -30,6 +38,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Serve(a) => serve::run(a),
+        Command::MockController(a) => mock_controller::run(a),
     };
     match result {
         Ok(code) => code,

@@ -14,19 +14,16 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use crate::compensate::{Mode, DEFAULT_MAX_CORRECTION_DEG};
+use crate::rapid::{
+    Policy, DEFAULT_DECIMALS, DEFAULT_MAX_STATEMENT_BYTES, MAX_DECIMALS, MIN_DECIMALS,
+};
 
 /// Default allow list: loopback only (IPv4 and IPv6).
 pub const DEFAULT_ALLOW: [&str; 2] = ["127.0.0.0/8", "::1/128"];
 /// Default audit log file (JSON lines), relative to the working directory.
 pub const DEFAULT_AUDIT_LOG: &str = "abscomp-audit.jsonl";
-/// Default number of decimals written into rewritten `rax` values.
-pub const DEFAULT_DECIMALS: usize = 4;
-/// Largest number of decimals accepted: a RAPID `num` holds about 7 significant digits.
-pub const MAX_DECIMALS: usize = 8;
 /// Default longest line from the sender, bytes before the line feed (64 KiB).
 pub const DEFAULT_MAX_LINE_BYTES: usize = 64 * 1024;
-/// Default longest statement holding a target, bytes (64 KiB).
-pub const DEFAULT_MAX_STATEMENT_BYTES: usize = 64 * 1024;
 /// Smallest accepted line or statement limit, bytes: a full jointtarget literal is ~95.
 pub const MIN_LIMIT_BYTES: usize = 256;
 /// Largest accepted line or statement limit, bytes (16 MiB): memory per session is bounded
@@ -42,38 +39,6 @@ pub const DEFAULT_CONTROLLER_IDLE_TIMEOUT_S: u64 = 120;
 /// Default longest wait for the controller's last answers once a stop was asked (SIGTERM),
 /// seconds.
 pub const DEFAULT_SHUTDOWN_GRACE_S: u64 = 10;
-
-/// How the rewriter treats a target that text cannot reach (array element, runtime record,
-/// function result, undeclared name, PERS).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PolicyName {
-    /// Refuse the statement: nothing from it on is forwarded.
-    #[default]
-    Reject,
-    /// Forward it unchanged and log a warning.
-    Warn,
-}
-
-impl std::str::FromStr for PolicyName {
-    type Err = String;
-    fn from_str(s: &str) -> Result<PolicyName, String> {
-        match s {
-            "reject" => Ok(PolicyName::Reject),
-            "warn" => Ok(PolicyName::Warn),
-            other => Err(format!("unknown policy `{other}`: expected reject or warn")),
-        }
-    }
-}
-
-impl std::fmt::Display for PolicyName {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            PolicyName::Reject => "reject",
-            PolicyName::Warn => "warn",
-        })
-    }
-}
 
 /// Why a daemon configuration was refused.
 #[derive(Debug, thiserror::Error)]
@@ -138,7 +103,8 @@ pub struct RawCompensation {
     /// Largest allowed correction per joint, degrees.
     pub max_correction_deg: Option<f64>,
     /// `reject` or `warn`.
-    pub policy: Option<PolicyName>,
+    #[serde(default, deserialize_with = "policy_from_str")]
+    pub policy: Option<Policy>,
     /// Decimals written into rewritten `rax` values.
     pub decimals: Option<usize>,
 }
@@ -190,7 +156,7 @@ pub struct CompensationConfig {
     /// Largest allowed correction per joint, degrees.
     pub max_correction_deg: f64,
     /// What to do with targets text cannot reach.
-    pub policy: PolicyName,
+    pub policy: Policy,
     /// Decimals written into rewritten `rax` values.
     pub decimals: usize,
 }
@@ -223,6 +189,12 @@ impl Default for Limits {
             shutdown_grace: Duration::from_secs(DEFAULT_SHUTDOWN_GRACE_S),
         }
     }
+}
+
+/// `policy = "reject" | "warn"`, through [`Policy`]'s own parser.
+fn policy_from_str<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Policy>, D::Error> {
+    let text = String::deserialize(d)?;
+    text.parse().map(Some).map_err(serde::de::Error::custom)
 }
 
 fn invalid(key: &str, message: impl Into<String>) -> DaemonConfigError {
@@ -335,10 +307,10 @@ impl RawDaemonConfig {
             ));
         }
         let decimals = c.decimals.unwrap_or(DEFAULT_DECIMALS);
-        if !(1..=MAX_DECIMALS).contains(&decimals) {
+        if !(MIN_DECIMALS..=MAX_DECIMALS).contains(&decimals) {
             return Err(invalid(
                 "compensation.decimals",
-                format!("{decimals} must be between 1 and {MAX_DECIMALS}"),
+                format!("{decimals} must be between {MIN_DECIMALS} and {MAX_DECIMALS}"),
             ));
         }
         let l = &self.limits;
@@ -437,7 +409,7 @@ params = "params/cell.toml"
         assert_eq!(c.allow.len(), 2);
         assert!(c.allow.iter().all(|n| n.addr().is_loopback()));
         assert_eq!(c.limits, Limits::default());
-        assert_eq!(c.compensation.policy, PolicyName::Reject);
+        assert_eq!(c.compensation.policy, Policy::Reject);
         assert_eq!(c.compensation.mode, Mode::Pose);
         assert_eq!(c.compensation.decimals, DEFAULT_DECIMALS);
     }
@@ -530,7 +502,7 @@ params = "params/cell.toml"
             )
             .is_err());
         }
-        assert_eq!("warn".parse::<PolicyName>().unwrap(), PolicyName::Warn);
-        assert!("Warn".parse::<PolicyName>().is_err());
+        let warn = raw(&format!("{MINIMAL}[compensation]\npolicy = \"warn\"\n"));
+        assert_eq!(warn.validate().unwrap().compensation.policy, Policy::Warn);
     }
 }

@@ -7,9 +7,9 @@
 //! - [`server`]: the accept loop ([`server::run`]): allow list, exclusive control (one
 //!   sender at a time), the upstream connection per session, clean stop.
 //! - [`session`]: one session, generic over its two byte streams: the uplink through the
-//!   rewriter with backpressure, the downlink unchanged, half-close and the last line.
+//!   RAPID rewriter ([`crate::rapid::StreamRewriter`]) with backpressure, the downlink
+//!   unchanged, half-close and the last line.
 //! - [`codec`]: the raw line codec (endings kept, length limit).
-//! - [`rewrite`]: the narrow seam to the RAPID rewriter.
 //! - [`reload`]: the parameter file in force, swapped whole on SIGHUP.
 //! - [`audit`]: the audit log, one JSON line per rewritten target.
 //! - [`allow`]: the CIDR allow list.
@@ -24,7 +24,6 @@ pub mod audit;
 pub mod codec;
 pub mod reload;
 pub mod reply;
-pub mod rewrite;
 pub mod server;
 pub mod session;
 

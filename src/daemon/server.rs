@@ -22,12 +22,12 @@ use super::allow::AllowList;
 use super::audit::AuditLog;
 use super::reload::ParamsCell;
 use super::reply::{err_line, Code};
-use super::rewrite::RewriterFactory;
 use super::session::{relay, SessionContext, CLOSE_LINGER};
 use crate::compensate::Settings;
 use crate::config::daemon::DaemonConfig;
 use crate::config::ParamFileError;
 use crate::kinematics::{RobotFileError, RobotModel};
+use crate::rapid::{RewriteOptions, StreamRewriter};
 
 /// Refusals answered at the same time; more connections than this are closed unanswered.
 pub const MAX_PENDING_REFUSALS: usize = 8;
@@ -66,17 +66,13 @@ pub struct Daemon {
     params: Arc<ParamsCell>,
     /// Where rewritten targets are recorded.
     audit: Arc<AuditLog>,
-    /// Makes each session's rewriter.
-    rewriters: RewriterFactory,
+    /// Options of each session's rewriter.
+    rewrite: RewriteOptions,
 }
 
 impl Daemon {
-    /// Loads the robot and parameter files and opens the audit log; `rewriters` makes the
-    /// rewriter of each session.
-    pub fn with_rewriter(
-        config: DaemonConfig,
-        rewriters: RewriterFactory,
-    ) -> Result<Daemon, DaemonError> {
+    /// Loads the robot and parameter files and opens the audit log.
+    pub fn new(config: DaemonConfig) -> Result<Daemon, DaemonError> {
         let robot = match &config.robot {
             Some(p) => RobotModel::load(p)?,
             None => RobotModel::irb120(),
@@ -91,12 +87,17 @@ impl Daemon {
             path: config.audit_log.display().to_string(),
             source,
         })?;
+        let rewrite = RewriteOptions {
+            policy: config.compensation.policy,
+            decimals: config.compensation.decimals,
+            max_statement_bytes: config.limits.max_statement_bytes,
+        };
         Ok(Daemon {
             allow: AllowList::new(config.allow.clone()),
             config,
             params,
             audit: Arc::new(audit),
-            rewriters,
+            rewrite,
         })
     }
 
@@ -273,7 +274,7 @@ async fn serve(
         params: daemon.params.subscribe(),
         mode: daemon.config.compensation.mode,
         audit: daemon.audit.clone(),
-        rewriter: (daemon.rewriters)(),
+        rewriter: StreamRewriter::new(daemon.rewrite),
         shutdown,
     };
     let report = relay(stream, controller, ctx).await;

@@ -25,9 +25,9 @@ use super::audit::{rfc3339_utc, AuditLog, AuditRecord};
 use super::codec::{LineCodecError, RawLineCodec};
 use super::reload::Snapshot;
 use super::reply::{err_line, Code};
-use super::rewrite::{Event, Refused, Rewrite};
 use crate::compensate::Mode;
 use crate::config::daemon::Limits;
+use crate::rapid::{Event, RewriteError, StreamRewriter};
 
 /// Bytes asked of the kernel per read, in both directions.
 pub const READ_CHUNK_BYTES: usize = 16 * 1024;
@@ -51,7 +51,7 @@ pub struct SessionContext {
     /// Where rewritten targets are recorded.
     pub audit: Arc<AuditLog>,
     /// This session's rewriter.
-    pub rewriter: Box<dyn Rewrite>,
+    pub rewriter: StreamRewriter,
     /// Cancelled when the daemon is asked to stop.
     pub shutdown: CancellationToken,
 }
@@ -243,9 +243,9 @@ where
         (UpEnd::ControllerWriteStalled, _) => End::ControllerStalled {
             after_line: up.lines_forwarded,
         },
-        (UpEnd::Refused(r), _) => End::Refused {
-            line: r.line,
-            reason: r.reason,
+        (UpEnd::Refused(e), _) => End::Refused {
+            line: e.line,
+            reason: format!("column {}: {}", e.column, e.kind),
         },
         (UpEnd::LineTooLong { line }, _) => End::LineTooLong { line },
         (UpEnd::Audit { line, reason }, _) => End::Audit { line, reason },
@@ -302,7 +302,7 @@ where
 #[derive(Debug)]
 enum UpEnd {
     Finished,
-    Refused(Refused),
+    Refused(RewriteError),
     LineTooLong { line: u64 },
     Audit { line: u64, reason: String },
     SenderLost(String),
@@ -479,11 +479,7 @@ impl Uplink {
                     params_sha256: &self.snapshot.sha256,
                     mode: self.ctx.mode,
                 }),
-                Event::Warning {
-                    line,
-                    column,
-                    message,
-                } => tracing::warn!(line, column, "forwarded unchanged: {message}"),
+                Event::Finding(f) => tracing::warn!("forwarded unchanged (policy warn): {f}"),
             }
         }
         let result = self.ctx.audit.write_all(&records);
@@ -634,80 +630,9 @@ mod tests {
     use super::*;
     use crate::compensate::{Compensator, Settings};
     use crate::config::ParamFile;
-    use crate::daemon::rewrite::Rewritten;
     use crate::kinematics::RobotModel;
+    use crate::rapid::{rewrite_all, RewriteOptions};
     use tokio::io::{duplex, DuplexStream};
-
-    /// A stand-in rewriter: a line starting with `HOLD` opens a "target statement" that is
-    /// held until a line holding `;` and then emitted whole with `HOLD` made `DONE`; a line
-    /// holding `REFUSE` is refused. Other lines pass at once.
-    #[derive(Default)]
-    struct Fake {
-        held: Vec<u8>,
-        line: u64,
-        start: u64,
-    }
-
-    impl Rewrite for Fake {
-        fn feed(
-            &mut self,
-            chunk: &[u8],
-            _comp: &Compensator,
-            out: &mut Vec<u8>,
-            events: &mut Vec<Event>,
-        ) -> Result<(), Refused> {
-            self.line += 1;
-            let text = String::from_utf8_lossy(chunk);
-            if text.contains("REFUSE") {
-                return Err(Refused {
-                    line: self.line,
-                    column: 1,
-                    reason: "test refusal".into(),
-                });
-            }
-            if text.starts_with("HOLD") {
-                self.start = self.line;
-            }
-            if self.start > 0 {
-                self.held.extend_from_slice(chunk);
-                if text.contains(';') {
-                    out.extend_from_slice(&self.held.drain(..).collect::<Vec<u8>>());
-                    let n = out.len();
-                    let at = out[..n].windows(4).rposition(|w| w == b"HOLD").unwrap();
-                    out[at..at + 4].copy_from_slice(b"DONE");
-                    events.push(Event::Rewritten(Box::new(Rewritten {
-                        line: self.start,
-                        column: 1,
-                        name: None,
-                        old_rax: ["1", "2", "3", "4", "5", "6"].map(String::from),
-                        new_rax: ["1.1", "2", "3", "4", "5", "6"].map(String::from),
-                        residual_mm: 1e-7,
-                        orientation_residual_rad: 1e-9,
-                    })));
-                    self.start = 0;
-                }
-            } else {
-                out.extend_from_slice(chunk);
-            }
-            Ok(())
-        }
-
-        fn finish(
-            &mut self,
-            _comp: &Compensator,
-            _out: &mut Vec<u8>,
-            _events: &mut Vec<Event>,
-        ) -> Result<(), Refused> {
-            if self.start > 0 {
-                return Err(Refused {
-                    line: self.start,
-                    column: 1,
-                    reason: "unterminated target statement".into(),
-                });
-            }
-            Ok(())
-        }
-    }
 
     struct Harness {
         ctx: SessionContext,
@@ -716,18 +641,21 @@ mod tests {
         shutdown: CancellationToken,
     }
 
+    fn compensator() -> Compensator {
+        Compensator::new(
+            &RobotModel::irb120(),
+            &ParamFile::paper_table_ii(),
+            Settings::default(),
+        )
+    }
+
     fn harness(audit: Option<&str>) -> Harness {
         let dir = tempfile::tempdir().unwrap();
         let audit_path = audit
             .map(std::path::PathBuf::from)
             .unwrap_or_else(|| dir.path().join("audit.jsonl"));
-        let comp = Compensator::new(
-            &RobotModel::irb120(),
-            &ParamFile::paper_table_ii(),
-            Settings::default(),
-        );
         let (_tx, rx) = watch::channel(Arc::new(Snapshot {
-            compensator: comp,
+            compensator: compensator(),
             sha256: "cafe".into(),
             version: 1,
         }));
@@ -743,7 +671,7 @@ mod tests {
                 params: rx,
                 mode: Mode::Pose,
                 audit: Arc::new(AuditLog::open(&audit_path).unwrap()),
-                rewriter: Box::<Fake>::default(),
+                rewriter: StreamRewriter::new(RewriteOptions::default()),
                 shutdown: shutdown.clone(),
             },
             _dir: dir,
@@ -780,15 +708,14 @@ mod tests {
         got
     }
 
-    async fn sender(mut s: DuplexStream, text: &'static [u8], close: bool) -> Vec<u8> {
+    /// Writes `text` in pieces of 5 bytes, half-closes, reads every reply.
+    async fn sender(mut s: DuplexStream, text: &[u8]) -> Vec<u8> {
         for piece in text.chunks(5) {
             if s.write_all(piece).await.is_err() {
                 break;
             }
         }
-        if close {
-            s.shutdown().await.unwrap();
-        }
+        let _ = s.shutdown().await;
         let mut replies = Vec::new();
         let _ = s.read_to_end(&mut replies).await;
         replies
@@ -796,16 +723,16 @@ mod tests {
 
     async fn session(
         h: Harness,
-        text: &'static [u8],
+        text: &[u8],
         drop_after: Option<usize>,
-    ) -> (Report, Vec<u8>, Vec<u8>, String) {
+    ) -> (Report, Vec<u8>, String, String) {
         let (snd_a, snd_b) = duplex(16);
         let (ctl_a, ctl_b) = duplex(16);
         let audit_path = h.audit_path.clone();
         let (report, at_controller, replies) = tokio::join!(
             relay(snd_b, ctl_a, h.ctx),
             controller(ctl_b, drop_after),
-            sender(snd_a, text, true),
+            sender(snd_a, text),
         );
         // (/dev/full reads as endless zeros: only a file of ours is read back.)
         let audit = if audit_path.starts_with("/dev") {
@@ -813,57 +740,71 @@ mod tests {
         } else {
             std::fs::read_to_string(audit_path).unwrap()
         };
-        (report, at_controller, replies, audit)
+        (
+            report,
+            at_controller,
+            String::from_utf8(replies).unwrap(),
+            audit,
+        )
     }
 
-    const PROGRAM: &[u8] = b"MODULE M\r\n  x;\r\nHOLD [[1,\r\n 2]],\r\n v;\r\n  ! c\nEND";
+    const PROGRAM: &[u8] = b"MODULE M\r\n\
+  CONST jointtarget j1 := [[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\r\n\
+  PROC main()\r\n\
+    MoveAbsJ j1, v100, fine, tool0;\r\n\
+    MoveAbsJ [[0,10,\r\n      20,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\r\n\
+  ENDPROC\r\n\
+ENDMODULE";
 
     #[tokio::test]
-    async fn a_clean_session_forwards_everything_and_relays_every_reply() {
+    async fn a_clean_session_forwards_the_rewrite_and_relays_every_reply() {
         let (report, got, replies, audit) = session(harness(None), PROGRAM, None).await;
-        assert_eq!(
-            got,
-            b"MODULE M\r\n  x;\r\nDONE [[1,\r\n 2]],\r\n v;\r\n  ! c\nEND".to_vec()
-        );
-        assert_eq!(
-            String::from_utf8(replies).unwrap(),
-            "ACK 1\nACK 2\nDONE 2\n"
-        );
+        let want = rewrite_all(PROGRAM, &compensator(), RewriteOptions::default()).unwrap();
+        assert_ne!(want.output, PROGRAM, "the program has targets to rewrite");
+        assert_eq!(got, want.output);
+        assert_eq!(replies, "ACK 1\nACK 2\nACK 3\nDONE 3\n");
         assert_eq!(report.end, End::Completed);
-        assert_eq!(report.lines_received, 7);
-        assert_eq!(report.lines_forwarded, 6);
-        assert_eq!(report.targets_rewritten, 1);
+        assert_eq!(report.lines_received, 8);
+        assert_eq!(report.lines_forwarded, 7);
+        assert_eq!(report.targets_rewritten, 2);
         let rows: Vec<serde_json::Value> = audit
             .lines()
             .map(|l| serde_json::from_str(l).unwrap())
             .collect();
-        assert_eq!(rows.len(), 1);
+        assert_eq!(rows.len(), 2);
         assert_eq!(rows[0]["session"], 7);
-        assert_eq!(rows[0]["line"], 3);
-        assert_eq!(rows[0]["params_sha256"], "cafe");
+        assert_eq!(rows[0]["line"], 2);
+        assert_eq!(rows[0]["name"], "j1");
+        assert_eq!(rows[1]["line"], 5);
+        assert_eq!(rows[1]["old_rax"][2], "20");
+        assert_eq!(rows[1]["params_sha256"], "cafe");
+        assert_eq!(rows[1]["mode"], "pose");
     }
 
     #[tokio::test]
     async fn a_refusal_stops_forwarding_and_comes_last() {
-        let text = b"a;\nb;\nREFUSE;\nc;\n";
-        let (report, got, replies, _) = session(harness(None), text, None).await;
+        let text =
+            b"a;\nb;\nMoveAbsJ [[0,111,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1, fine, t;\nc;\n";
+        let (report, got, replies, audit) = session(harness(None), text, None).await;
         assert_eq!(got, b"a;\nb;\n".to_vec());
-        assert_eq!(
-            String::from_utf8(replies).unwrap(),
-            "ACK 1\nACK 2\nDONE 2\nABSCOMP ERR 3 refused: test refusal; \
-             nothing from this statement on was forwarded\n"
+        let (acks, last) = replies.rsplit_once("ABSCOMP ERR ").unwrap();
+        assert_eq!(acks, "ACK 1\nACK 2\nDONE 2\n");
+        assert!(
+            last.starts_with("3 refused: column 10: compensation refused"),
+            "{last}"
         );
+        assert!(last.ends_with("nothing from this statement on was forwarded\n"));
         assert!(matches!(report.end, End::Refused { line: 3, .. }));
+        assert!(audit.is_empty());
     }
 
     #[tokio::test]
-    async fn a_half_close_inside_a_held_statement_forwards_nothing_of_it() {
-        let text = b"a;\nHOLD [[1,\n 2]]";
+    async fn a_half_close_inside_a_target_statement_forwards_nothing_of_it() {
+        let text = b"a;\nMoveAbsJ [[1,\n 2";
         let (report, got, replies, audit) = session(harness(None), text, None).await;
         assert_eq!(got, b"a;\n".to_vec());
-        let replies = String::from_utf8(replies).unwrap();
         assert!(
-            replies.starts_with("ACK 1\nDONE 1\nABSCOMP ERR 2 refused: unterminated"),
+            replies.starts_with("ACK 1\nDONE 1\nABSCOMP ERR 2 refused: "),
             "{replies}"
         );
         assert!(matches!(report.end, End::Refused { line: 2, .. }));
@@ -872,15 +813,16 @@ mod tests {
 
     #[tokio::test]
     async fn an_over_long_line_is_not_forwarded() {
-        let long: &'static [u8] = Box::leak(
-            [&b"a;\n"[..], &[b'x'; 300][..], b";\nb;\n"]
-                .concat()
-                .into_boxed_slice(),
-        );
-        let (report, got, replies, _) = session(harness(None), long, None).await;
+        let long = [&b"a;\n"[..], &[b'x'; 300][..], b";\nb;\n"].concat();
+        let (report, got, replies, _) = session(harness(None), &long, None).await;
         assert_eq!(got, b"a;\n".to_vec());
-        let replies = String::from_utf8(replies).unwrap();
-        assert!(replies.ends_with("ABSCOMP ERR 2 too-long: line longer than 256 bytes; nothing from this line on was forwarded\n"), "{replies}");
+        assert!(
+            replies.ends_with(
+                "ABSCOMP ERR 2 too-long: line longer than 256 bytes; \
+                 nothing from this line on was forwarded\n"
+            ),
+            "{replies}"
+        );
         assert_eq!(report.end, End::LineTooLong { line: 2 });
     }
 
@@ -890,20 +832,15 @@ mod tests {
         // The controller reads 6 bytes ("a;\nb;\n") and then drops the connection.
         let (report, got, replies, _) = session(harness(None), text, Some(6)).await;
         assert!(got.starts_with(b"a;\nb;\n"));
-        let replies = String::from_utf8(replies).unwrap();
         let last = replies.lines().last().unwrap();
-        assert!(last.starts_with("ABSCOMP ERR "), "{replies}");
-        assert!(last.contains("controller-lost"), "{last}");
         let End::ControllerLost { after_line, .. } = report.end else {
             panic!("{:?}", report.end)
         };
-        assert_eq!(
-            last,
-            format!(
-                "ABSCOMP ERR {after_line} controller-lost: {}",
-                last.split(": ").nth(1).unwrap()
-            )
+        assert!(
+            last.starts_with(&format!("ABSCOMP ERR {after_line} controller-lost: ")),
+            "{last}"
         );
+        assert!(last.ends_with(&format!("forwarded through line {after_line}")));
         assert!((2..=6).contains(&after_line), "{after_line}");
     }
 
@@ -913,7 +850,8 @@ mod tests {
             eprintln!("skipped: no /dev/full");
             return;
         }
-        let text = b"a;\nHOLD [[1,\n2]];\nb;\n";
+        let text =
+            b"a;\nMoveAbsJ [[0,10,\n20,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v, fine, t;\nb;\n";
         let (report, got, replies, _) = session(harness(Some("/dev/full")), text, None).await;
         assert_eq!(got, b"a;\n".to_vec());
         assert!(
@@ -921,9 +859,7 @@ mod tests {
             "{:?}",
             report.end
         );
-        assert!(String::from_utf8(replies)
-            .unwrap()
-            .contains("ABSCOMP ERR 2 audit:"));
+        assert!(replies.contains("ABSCOMP ERR 2 audit:"), "{replies}");
     }
 
     #[tokio::test]
@@ -946,7 +882,6 @@ mod tests {
         snd_a.write_all(&big).await.unwrap();
         snd_a.shutdown().await.unwrap();
         let got = reader.await.unwrap();
-        assert_eq!(got.len() % 3, 0);
         assert!(got.len() >= big.len() && got.len() <= 2 * big.len());
         assert!(got.chunks(3).all(|c| c == b"a;\n"));
         let report = session.await.unwrap();
@@ -955,14 +890,14 @@ mod tests {
     }
 
     #[tokio::test]
-    async fn a_stop_request_ends_the_session_at_a_whole_line() {
+    async fn a_stop_request_ends_the_session_at_a_whole_statement() {
         let h = harness(None);
         let shutdown = h.shutdown.clone();
         let (mut snd_a, snd_b) = duplex(64);
         let (ctl_a, ctl_b) = duplex(64);
         let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
         let ctl = tokio::spawn(controller(ctl_b, None));
-        snd_a.write_all(b"a;\nb;\nHOLD [[1,\n").await.unwrap();
+        snd_a.write_all(b"a;\nb;\nMoveAbsJ [[1,\n").await.unwrap();
         // Wait until the controller acknowledged both whole statements.
         let mut seen = Vec::new();
         while !String::from_utf8_lossy(&seen).contains("ACK 2\n") {
@@ -971,13 +906,15 @@ mod tests {
             seen.extend_from_slice(&b[..n]);
         }
         shutdown.cancel();
+        // A sender that has nothing more to say half-closes (else the daemon lingers).
+        snd_a.shutdown().await.unwrap();
         let mut rest = Vec::new();
         snd_a.read_to_end(&mut rest).await.unwrap();
         seen.extend(rest);
-        let replies = String::from_utf8(seen).unwrap();
         assert_eq!(
-            replies,
-            "ACK 1\nACK 2\nDONE 2\nABSCOMP ERR 2 shutdown: the daemon is stopping; forwarded through line 2\n"
+            String::from_utf8(seen).unwrap(),
+            "ACK 1\nACK 2\nDONE 2\nABSCOMP ERR 2 shutdown: the daemon is stopping; \
+             forwarded through line 2\n"
         );
         assert_eq!(ctl.await.unwrap(), b"a;\nb;\n".to_vec());
         assert_eq!(session.await.unwrap().end, End::Shutdown { after_line: 2 });

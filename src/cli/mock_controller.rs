@@ -1,0 +1,93 @@
+//! `abscomp mock-controller`: the controller side of the protocol with a simulated robot.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use tokio::net::TcpListener;
+use tokio::signal::unix::{signal, SignalKind};
+use tokio_util::sync::CancellationToken;
+
+use abscomp::mock::{run as run_mock, MockConfig};
+
+use super::io::{load_params, load_robot};
+
+/// Arguments of `abscomp mock-controller`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The "true" parameter file: where the simulated robot really goes.
+    #[arg(long)]
+    truth: PathBuf,
+    /// Address to listen on, IP:PORT (port 0 picks a free one and logs it).
+    #[arg(long)]
+    listen: String,
+    /// Ledger CSV: one row per executed move, `n,q1..q6,x,y,z` (deg, mm), flushed per row.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Tracker noise per axis (1σ), mm.
+    #[arg(long, default_value_t = 0.0)]
+    noise_mm: f64,
+    /// Seed of the tracker noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Drop each connection after this many moves.
+    #[arg(long)]
+    fail_after: Option<u64>,
+    /// Wait this long before each acknowledgement, milliseconds.
+    #[arg(long, default_value_t = 0)]
+    ack_delay_ms: u64,
+    /// Append every byte received to this file.
+    #[arg(long)]
+    capture: Option<PathBuf>,
+    /// Robot file (TOML); default the built-in ABB IRB 120.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+}
+
+/// Serves until SIGTERM or SIGINT.
+pub fn run(args: Args) -> Result<ExitCode> {
+    super::logging::init();
+    anyhow::ensure!(
+        args.noise_mm.is_finite() && args.noise_mm >= 0.0,
+        "--noise-mm must be a non-negative number of mm, got {}",
+        args.noise_mm
+    );
+    anyhow::ensure!(
+        args.fail_after != Some(0),
+        "--fail-after must be at least 1"
+    );
+    let config = MockConfig {
+        truth: load_params(&args.truth)?,
+        robot: load_robot(args.robot.as_deref())?,
+        noise_mm: args.noise_mm,
+        seed: args.seed,
+        fail_after: args.fail_after,
+        ack_delay: Duration::from_millis(args.ack_delay_ms),
+        record: args.record,
+        capture: args.capture,
+    };
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    runtime.block_on(async {
+        let listener = TcpListener::bind(&args.listen)
+            .await
+            .with_context(|| format!("cannot listen on {}", args.listen))?;
+        let shutdown = CancellationToken::new();
+        let mut term = signal(SignalKind::terminate())?;
+        let mut int = signal(SignalKind::interrupt())?;
+        let stop = shutdown.clone();
+        tokio::spawn(async move {
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = int.recv() => {}
+            }
+            stop.cancel();
+        });
+        run_mock(listener, config, shutdown)
+            .await
+            .context("mock controller")?;
+        Ok(ExitCode::SUCCESS)
+    })
+}
