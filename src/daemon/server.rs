@@ -1,8 +1,10 @@
 //! The accept loop: allow list, exclusive control, one upstream connection per session,
 //! and a clean stop.
 //!
-//! Control is a semaphore with one permit, taken when a session starts and released when
-//! it ends: a second sender is told it is busy and closed, the first is unaffected.
+//! Control is a semaphore with one permit, taken when a session starts and released as soon
+//! as its controller connection is closed (before its last line goes to the sender, so that
+//! a sender told of an error can reconnect at once): a second sender is told it is busy and
+//! closed, the first is unaffected.
 //! Refusals (busy, denied) are answered by small tasks of their own, at most
 //! [`MAX_PENDING_REFUSALS`] at a time; beyond that a connection is simply closed.
 
@@ -239,7 +241,6 @@ async fn serve(
     permit: OwnedSemaphorePermit,
     shutdown: CancellationToken,
 ) {
-    let _permit = permit;
     let _ = stream.set_nodelay(true);
     let target = &daemon.config.controller;
     let limits = daemon.config.limits;
@@ -247,12 +248,14 @@ async fn serve(
     let controller = match timeout(limits.connect_timeout, TcpStream::connect(target)).await {
         Ok(Ok(c)) => c,
         Ok(Err(e)) => {
+            drop(permit);
             tracing::error!("controller {target} unreachable: {e}");
             let text = format!("cannot connect to the controller {target}: {e}");
             send_last_line(stream, &err_line(0, Code::Unreachable, &text)).await;
             return;
         }
         Err(_) => {
+            drop(permit);
             tracing::error!(
                 "controller {target} unreachable: no answer in {:?}",
                 limits.connect_timeout
@@ -276,6 +279,7 @@ async fn serve(
         audit: daemon.audit.clone(),
         rewriter: StreamRewriter::new(daemon.rewrite),
         shutdown,
+        control: Some(permit),
     };
     let report = relay(stream, controller, ctx).await;
     tracing::info!(

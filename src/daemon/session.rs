@@ -16,7 +16,7 @@ use bytes::BytesMut;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
-use tokio::sync::watch;
+use tokio::sync::{watch, OwnedSemaphorePermit};
 use tokio::time::{timeout, Instant};
 use tokio_util::codec::Decoder;
 use tokio_util::sync::CancellationToken;
@@ -54,6 +54,8 @@ pub struct SessionContext {
     pub rewriter: StreamRewriter,
     /// Cancelled when the daemon is asked to stop.
     pub shutdown: CancellationToken,
+    /// Exclusive control of the controller, released as soon as its connection is closed.
+    pub control: Option<OwnedSemaphorePermit>,
 }
 
 /// How a session ended. `after_line`: every sender line up to it was forwarded whole.
@@ -213,7 +215,7 @@ where
         },
         async {
             let down = downlink(&mut ctrl_r, &mut sender_w, &up_done, &shutdown, &limits).await;
-            if down.end != DownEnd::Closed {
+            if !matches!(down.end, DownEnd::Closed { .. }) {
                 gone.cancel();
             }
             down_done.cancel();
@@ -221,17 +223,27 @@ where
         }
     );
 
+    // The controller connection is finished: close it and give up control.
+    drop((ctrl_r, ctrl_w));
+    drop(up.ctx.control.take());
+
     let end = match (up_end, &down.end) {
-        (UpEnd::Finished, DownEnd::Closed) => End::Completed,
+        (UpEnd::Finished, DownEnd::Closed { done: true }) => End::Completed,
+        (UpEnd::Finished, DownEnd::Closed { done: false }) => End::ControllerLost {
+            after_line: up.lines_forwarded,
+            reason: "the controller closed the connection without confirming the end (no DONE)"
+                .into(),
+        },
         (UpEnd::Finished | UpEnd::ControllerLost, DownEnd::Stalled) => End::ControllerStalled {
             after_line: up.lines_forwarded,
         },
-        (UpEnd::Finished | UpEnd::ControllerLost, DownEnd::Closed | DownEnd::ClosedEarly) => {
-            End::ControllerLost {
-                after_line: up.lines_forwarded,
-                reason: "the controller closed the connection before the end of the stream".into(),
-            }
-        }
+        (
+            UpEnd::Finished | UpEnd::ControllerLost,
+            DownEnd::Closed { .. } | DownEnd::ClosedEarly,
+        ) => End::ControllerLost {
+            after_line: up.lines_forwarded,
+            reason: "the controller closed the connection before the end of the stream".into(),
+        },
         (UpEnd::Finished | UpEnd::ControllerLost, DownEnd::Error(e)) => End::ControllerLost {
             after_line: up.lines_forwarded,
             reason: format!("the connection to the controller broke ({e})"),
@@ -530,14 +542,57 @@ async fn drain_until<R: AsyncRead + Unpin>(reader: &mut R, stop: &CancellationTo
 /// How the controller's side ended.
 #[derive(Clone, Debug, PartialEq, Eq)]
 enum DownEnd {
-    /// It closed after the uplink half-closed: the normal end.
-    Closed,
+    /// It closed after the uplink half-closed; `done`: its last line was `DONE …`, the
+    /// normal end (else it dropped the connection before confirming the end).
+    Closed {
+        /// Whether the last line was `DONE …`.
+        done: bool,
+    },
     /// It closed while the uplink was still forwarding.
     ClosedEarly,
     /// Reading from it failed.
     Error(String),
     /// It was silent for too long while the daemon waited for its last answers.
     Stalled,
+}
+
+/// The controller's line that confirms the end of the stream (`DONE <n>`).
+pub const CONTROLLER_DONE: &[u8] = b"DONE ";
+
+/// The first bytes of the controller's last line, to tell a confirmed end from a drop.
+#[derive(Debug, Default)]
+struct LastLine {
+    /// First bytes of the line in progress.
+    current: Vec<u8>,
+    /// First bytes of the last complete line.
+    complete: Vec<u8>,
+}
+
+impl LastLine {
+    /// Bytes kept of each line: enough to recognise [`CONTROLLER_DONE`].
+    const KEEP: usize = 8;
+
+    fn note(&mut self, chunk: &[u8]) {
+        for segment in chunk.split_inclusive(|b| *b == b'\n') {
+            let room = Self::KEEP.saturating_sub(self.current.len());
+            self.current
+                .extend_from_slice(&segment[..room.min(segment.len())]);
+            if segment.ends_with(b"\n") {
+                std::mem::swap(&mut self.current, &mut self.complete);
+                self.current.clear();
+            }
+        }
+    }
+
+    /// Whether the last line (complete or not) is `DONE …`.
+    fn is_done(&self) -> bool {
+        let last = if self.current.is_empty() {
+            &self.complete
+        } else {
+            &self.current
+        };
+        last.starts_with(CONTROLLER_DONE)
+    }
 }
 
 /// What the downlink did.
@@ -563,8 +618,9 @@ where
     R: AsyncRead + Unpin,
     W: AsyncWrite + Unpin,
 {
+    let mut last = LastLine::default();
     let mut report = DownReport {
-        end: DownEnd::Closed,
+        end: DownEnd::Closed { done: false },
         reply_bytes: 0,
         ends_with_newline: true,
         sender_ok: true,
@@ -601,7 +657,9 @@ where
         match read {
             Ok(0) => {
                 report.end = if up_done.is_cancelled() {
-                    DownEnd::Closed
+                    DownEnd::Closed {
+                        done: last.is_done(),
+                    }
                 } else {
                     DownEnd::ClosedEarly
                 };
@@ -613,6 +671,7 @@ where
             }
             Ok(n) => {
                 report.reply_bytes += n as u64;
+                last.note(&buf[..n]);
                 if report.sender_ok {
                     match timeout(limits.sender_idle_timeout, writer.write_all(&buf[..n])).await {
                         Ok(Ok(())) => report.ends_with_newline = buf[n - 1] == b'\n',
@@ -673,6 +732,7 @@ mod tests {
                 audit: Arc::new(AuditLog::open(&audit_path).unwrap()),
                 rewriter: StreamRewriter::new(RewriteOptions::default()),
                 shutdown: shutdown.clone(),
+                control: None,
             },
             _dir: dir,
             audit_path,
@@ -755,6 +815,24 @@ mod tests {
     MoveAbsJ [[0,10,\r\n      20,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\r\n\
   ENDPROC\r\n\
 ENDMODULE";
+
+    #[test]
+    fn the_controllers_last_line_tells_a_confirmed_end() {
+        let mut l = LastLine::default();
+        l.note(b"ACK 1 1\nACK 2 2\nDO");
+        assert!(!l.is_done());
+        l.note(b"NE 2\n");
+        assert!(l.is_done());
+        l.note(b"ACK 3 3\n");
+        assert!(!l.is_done());
+        let mut l = LastLine::default();
+        l.note(b"ERR 4 unknown target `jX`\nDONE 3");
+        assert!(
+            l.is_done(),
+            "a last line without its line feed still counts"
+        );
+        assert!(!LastLine::default().is_done());
+    }
 
     #[tokio::test]
     async fn a_clean_session_forwards_the_rewrite_and_relays_every_reply() {
@@ -877,6 +955,7 @@ ENDMODULE";
         let reader = tokio::spawn(async move {
             let mut got = Vec::new();
             ctl_b.read_to_end(&mut got).await.unwrap();
+            ctl_b.write_all(b"DONE 0\n").await.unwrap();
             got
         });
         snd_a.write_all(&big).await.unwrap();

@@ -1,0 +1,402 @@
+//! Helpers shared by the `daemon_*` and `mock_*` integration tests: child processes of the
+//! real binary (ready when they log `listening on ADDR`), a sender, the ledger and the
+//! mock's log. No sleeps wait for readiness.
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use abscomp::compensate::{Compensator, Settings};
+use abscomp::config::ParamFile;
+use abscomp::kinematics::RobotModel;
+use abscomp::rapid::{rewrite_all, RewriteOptions};
+
+/// How long any wait in these tests may take before it is a failure.
+pub const PATIENCE: Duration = Duration::from_secs(60);
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `config/params/<name>`.
+pub fn params(name: &str) -> PathBuf {
+    root().join("config").join("params").join(name)
+}
+
+/// The compensator the daemon builds from a parameter file (default settings, IRB 120).
+pub fn compensator(params_file: &Path) -> Compensator {
+    let p = ParamFile::load(params_file).unwrap();
+    Compensator::new(&RobotModel::irb120(), &p, Settings::default())
+}
+
+/// What `abscomp rewrite` (the library behind it) makes of `text` with `params_file`.
+pub fn expected_rewrite(text: &[u8], params_file: &Path, options: RewriteOptions) -> Vec<u8> {
+    rewrite_all(text, &compensator(params_file), options)
+        .unwrap()
+        .output
+}
+
+/// A child process of `abscomp` whose stderr is collected line by line.
+pub struct Proc {
+    /// The child.
+    pub child: Child,
+    /// The address it logged.
+    pub addr: SocketAddr,
+    /// Every stderr line so far, and a signal when one arrives.
+    log: Arc<(Mutex<Vec<String>>, Condvar)>,
+}
+
+impl Proc {
+    /// Starts `abscomp <args>` and waits for its `listening on ADDR` line.
+    pub fn start(args: &[&str]) -> Proc {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_abscomp"))
+            .args(args)
+            .env("ABSCOMP_LOG", "info")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = child.stderr.take().unwrap();
+        let log = Arc::new((Mutex::new(Vec::<String>::new()), Condvar::new()));
+        let sink = log.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines() {
+                let Ok(line) = line else { break };
+                let (lines, cv) = &*sink;
+                lines.lock().unwrap().push(line);
+                cv.notify_all();
+            }
+            // Mark the end of the log so that waiters fail at once.
+            let (lines, cv) = &*sink;
+            lines.lock().unwrap().push("<stderr closed>".into());
+            cv.notify_all();
+        });
+        let mut p = Proc {
+            child,
+            addr: "0.0.0.0:0".parse().unwrap(),
+            log,
+        };
+        let line = p.wait_log("listening on ", 0);
+        let text = line.split("listening on ").nth(1).unwrap();
+        p.addr = text.split_whitespace().next().unwrap().parse().unwrap();
+        p
+    }
+
+    /// `abscomp mock-controller --listen 127.0.0.1:0 <args>`.
+    pub fn mock(args: &[&str]) -> Proc {
+        let mut all = vec!["mock-controller", "--listen", "127.0.0.1:0"];
+        all.extend_from_slice(args);
+        Proc::start(&all)
+    }
+
+    /// `abscomp serve --listen 127.0.0.1:0 --controller <controller> <args>`.
+    pub fn daemon(controller: SocketAddr, args: &[&str]) -> Proc {
+        let c = controller.to_string();
+        let mut all = vec!["serve", "--listen", "127.0.0.1:0", "--controller", &c];
+        all.extend_from_slice(args);
+        Proc::start(&all)
+    }
+
+    /// Every log line so far.
+    pub fn log(&self) -> Vec<String> {
+        self.log.0.lock().unwrap().clone()
+    }
+
+    /// Number of log lines so far (a starting point for [`Proc::wait_log`]).
+    pub fn log_len(&self) -> usize {
+        self.log.0.lock().unwrap().len()
+    }
+
+    /// Waits for a log line at index `from` or later containing `pattern`.
+    pub fn wait_log(&self, pattern: &str, from: usize) -> String {
+        let (lines, cv) = &*self.log;
+        let deadline = Instant::now() + PATIENCE;
+        let mut guard = lines.lock().unwrap();
+        loop {
+            if let Some(l) = guard.iter().skip(from).find(|l| l.contains(pattern)) {
+                return l.clone();
+            }
+            assert!(
+                !guard.iter().any(|l| l == "<stderr closed>"),
+                "process ended without logging `{pattern}`:\n{}",
+                guard.join("\n")
+            );
+            let left = deadline.saturating_duration_since(Instant::now());
+            assert!(!left.is_zero(), "no `{pattern}` in:\n{}", guard.join("\n"));
+            guard = cv.wait_timeout(guard, left).unwrap().0;
+        }
+    }
+
+    /// Log lines containing `pattern`.
+    pub fn log_lines(&self, pattern: &str) -> Vec<String> {
+        self.log()
+            .into_iter()
+            .filter(|l| l.contains(pattern))
+            .collect()
+    }
+
+    /// Sends a signal (`TERM`, `HUP`, …) with kill(1).
+    pub fn signal(&self, name: &str) {
+        let ok = Command::new("kill")
+            .arg(format!("-{name}"))
+            .arg(self.child.id().to_string())
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill -{name} failed");
+    }
+
+    /// Waits for the process to exit.
+    pub fn wait_exit(&mut self) -> ExitStatus {
+        let deadline = Instant::now() + PATIENCE;
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return s;
+            }
+            assert!(Instant::now() < deadline, "the process did not exit");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Resident memory from `/proc/<pid>/status`, kB.
+    pub fn rss_kb(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id())).unwrap();
+        status
+            .lines()
+            .find(|l| l.starts_with("VmRSS:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .unwrap()
+            .parse()
+            .unwrap()
+    }
+
+    /// Waits until the mock logged `n` closed connections; returns them in order.
+    pub fn closed_connections(&self, n: usize) -> Vec<Closed> {
+        let (lines, cv) = &*self.log;
+        let deadline = Instant::now() + PATIENCE;
+        let mut guard = lines.lock().unwrap();
+        while guard
+            .iter()
+            .filter(|l| l.contains("connection closed"))
+            .count()
+            < n
+        {
+            let left = deadline.saturating_duration_since(Instant::now());
+            assert!(
+                !left.is_zero(),
+                "fewer than {n} closed connections:\n{}",
+                guard.join("\n")
+            );
+            guard = cv.wait_timeout(guard, left).unwrap().0;
+        }
+        drop(guard);
+        self.log_lines("connection closed")
+            .iter()
+            .map(|l| Closed {
+                moves: field(l, "moves").parse().unwrap(),
+                bytes: field(l, "bytes").parse().unwrap(),
+                sha256: field(l, "sha256").to_string(),
+                dropped: field(l, "dropped") == "true",
+            })
+            .collect()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// One closed connection, as the mock logged it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Closed {
+    /// Moves executed.
+    pub moves: u64,
+    /// Bytes received.
+    pub bytes: u64,
+    /// SHA-256 of the bytes received.
+    pub sha256: String,
+    /// Whether `--fail-after` dropped it.
+    pub dropped: bool,
+}
+
+/// `key=value` from a tracing line.
+fn field<'a>(line: &'a str, key: &str) -> &'a str {
+    let at = line.find(&format!(" {key}=")).unwrap() + key.len() + 2;
+    line[at..].split_whitespace().next().unwrap()
+}
+
+/// Bytes received so far and whether the peer closed, with a signal on each change.
+type Inbox = Arc<(Mutex<(Vec<u8>, bool)>, Condvar)>;
+
+/// A connected sender whose replies are read by a thread as they come.
+pub struct Sender {
+    /// The write side.
+    pub stream: TcpStream,
+    /// Replies so far, and a signal when more arrive.
+    replies: Inbox,
+}
+
+impl Sender {
+    /// Connects to `addr`.
+    pub fn connect(addr: SocketAddr) -> Sender {
+        let stream = TcpStream::connect(addr).unwrap();
+        stream.set_nodelay(true).unwrap();
+        let mut reader = stream.try_clone().unwrap();
+        let replies: Inbox = Arc::new((Mutex::new((Vec::new(), false)), Condvar::new()));
+        let sink = replies.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 8192];
+            loop {
+                let n = reader.read(&mut buf).unwrap_or(0);
+                let (state, cv) = &*sink;
+                let mut s = state.lock().unwrap();
+                if n == 0 {
+                    s.1 = true;
+                    cv.notify_all();
+                    return;
+                }
+                s.0.extend_from_slice(&buf[..n]);
+                cv.notify_all();
+            }
+        });
+        Sender { stream, replies }
+    }
+
+    /// Writes all of `data` (an error, e.g. a reset, is returned, not a panic).
+    pub fn write(&mut self, data: &[u8]) -> std::io::Result<()> {
+        self.stream.write_all(data)
+    }
+
+    /// Writes `data` in pieces of random sizes (1 to `max_piece` bytes, seeded), so that
+    /// the daemon sees many different splits.
+    pub fn write_segmented(&mut self, data: &[u8], max_piece: usize, seed: u64) {
+        let mut rng = abscomp::sim::Rng::new(seed);
+        let mut at = 0;
+        while at < data.len() {
+            let n = (1 + rng.below(max_piece)).min(data.len() - at);
+            self.stream.write_all(&data[at..at + n]).unwrap();
+            at += n;
+            if rng.below(4) == 0 {
+                std::thread::yield_now();
+            }
+        }
+    }
+
+    /// Half-closes: the end of the program.
+    pub fn finish(&mut self) {
+        self.stream.shutdown(std::net::Shutdown::Write).unwrap();
+    }
+
+    /// Waits until the replies contain `pattern`; returns them.
+    pub fn wait_for(&self, pattern: &str) -> String {
+        let (state, cv) = &*self.replies;
+        let deadline = Instant::now() + PATIENCE;
+        let mut s = state.lock().unwrap();
+        loop {
+            let text = String::from_utf8_lossy(&s.0).into_owned();
+            if text.contains(pattern) {
+                return text;
+            }
+            assert!(!s.1, "the connection closed without `{pattern}`: {text:?}");
+            let left = deadline.saturating_duration_since(Instant::now());
+            assert!(!left.is_zero(), "no `{pattern}` in {text:?}");
+            s = cv.wait_timeout(s, left).unwrap().0;
+        }
+    }
+
+    /// Waits for the end of the replies (the peer closed); returns them all.
+    pub fn replies(&self) -> String {
+        let (state, cv) = &*self.replies;
+        let deadline = Instant::now() + PATIENCE;
+        let mut s = state.lock().unwrap();
+        while !s.1 {
+            let left = deadline.saturating_duration_since(Instant::now());
+            assert!(!left.is_zero(), "the peer never closed");
+            s = cv.wait_timeout(s, left).unwrap().0;
+        }
+        String::from_utf8_lossy(&s.0).into_owned()
+    }
+}
+
+/// Sends a whole program, half-closes, returns every reply.
+pub fn send(addr: SocketAddr, program: &[u8]) -> String {
+    let mut s = Sender::connect(addr);
+    s.write(program).unwrap();
+    s.finish();
+    s.replies()
+}
+
+/// One ledger row: `n`, the joints (deg), the point (mm).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Row number.
+    pub n: u64,
+    /// Joints as received, degrees.
+    pub q_deg: [f64; 6],
+    /// Actual point, mm.
+    pub p_mm: [f64; 3],
+}
+
+/// Reads a mock ledger, checking its header.
+pub fn ledger(path: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(abscomp::mock::ledger::HEADER));
+    lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(v.len(), 10, "{l}");
+            Row {
+                n: v[0] as u64,
+                q_deg: [v[1], v[2], v[3], v[4], v[5], v[6]],
+                p_mm: [v[7], v[8], v[9]],
+            }
+        })
+        .collect()
+}
+
+/// `jointtarget` literal text of six joints and unused external axes.
+pub fn jointtarget(q: &[f64; 6]) -> String {
+    format!(
+        "[[{},{},{},{},{},{}],[9E9,9E9,9E9,9E9,9E9,9E9]]",
+        q[0], q[1], q[2], q[3], q[4], q[5]
+    )
+}
+
+/// The replies a mock sends for `stream` (what it receives): its own interpreter replayed.
+pub fn mock_replies(stream: &[u8]) -> String {
+    use abscomp::mock::interpreter::{Action, Interpreter};
+    use abscomp::mock::server::{ack_line, done_line, error_line};
+    let mut it = Interpreter::new(RobotModel::irb120().limits_deg);
+    let mut actions = Vec::new();
+    it.push(stream, &mut actions);
+    it.finish(&mut actions);
+    let mut out = String::new();
+    for a in actions {
+        match a {
+            Action::Move { n, line, .. } => out.push_str(&ack_line(n, line)),
+            Action::Error { line, reason } => out.push_str(&error_line(line, &reason)),
+        }
+    }
+    out.push_str(&done_line(it.moves()));
+    out
+}
+
+/// Lines of `text` that are `ACK` replies.
+pub fn acks(text: &str) -> usize {
+    text.lines().filter(|l| l.starts_with("ACK ")).count()
+}
+
+/// SHA-256 hex of bytes.
+pub fn sha256(bytes: &[u8]) -> String {
+    abscomp::config::sha256_hex(bytes)
+}
