@@ -1,0 +1,103 @@
+//! Transparency: every sample program of the rewriting issue (`protocol/samples/`) and the
+//! shared stress program arrive at the mock controller byte-identical to what the rewriter
+//! (`abscomp rewrite`'s library) makes of them, however the sender's bytes are split into
+//! TCP segments; and the sender receives every reply the mock sent.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+mod daemon_support;
+
+use std::path::PathBuf;
+
+use abscomp::rapid::RewriteOptions;
+use daemon_support::*;
+
+/// The sample programs (not their expected rewrites), and the stress program if shared/ is
+/// there.
+fn programs() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("protocol").join("samples"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_string_lossy();
+            name.ends_with(".mod") && !name.ends_with(".expected.mod")
+        })
+        .collect();
+    files.sort();
+    assert!(files.len() >= 5, "sample programs missing: {files:?}");
+    if let Some(shared) = common::shared_dir("daemon_transparency") {
+        files.push(shared.join("reference").join("rapid-stress.mod"));
+    }
+    files
+}
+
+/// Where two byte strings first differ, for a readable failure.
+fn first_difference(a: &[u8], b: &[u8]) -> String {
+    let at = a
+        .iter()
+        .zip(b)
+        .position(|(x, y)| x != y)
+        .unwrap_or(a.len().min(b.len()));
+    let show = |s: &[u8]| {
+        String::from_utf8_lossy(&s[at.saturating_sub(40)..(at + 40).min(s.len())]).into_owned()
+    };
+    format!(
+        "first difference at byte {at}:\n got: {:?}\nwant: {:?}",
+        show(a),
+        show(b)
+    )
+}
+
+#[test]
+fn every_sample_arrives_as_the_rewriter_makes_it_whatever_the_segmentation() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = params("paper-table-ii-smr.toml");
+    let capture = dir.path().join("capture.bin");
+    let audit = dir.path().join("audit.jsonl");
+    let mock = Proc::mock(&[
+        "--truth",
+        p.to_str().unwrap(),
+        "--capture",
+        capture.to_str().unwrap(),
+    ]);
+    let daemon = Proc::daemon(
+        mock.addr,
+        &[
+            "--params",
+            p.to_str().unwrap(),
+            "--audit-log",
+            audit.to_str().unwrap(),
+        ],
+    );
+    // Whole, in pieces of 1 to 3 bytes, in pieces of 1 to 500 bytes.
+    let splits: [Option<usize>; 3] = [None, Some(3), Some(500)];
+    let mut sessions = 0;
+    let mut offset = 0usize;
+    for file in programs() {
+        let input = std::fs::read(&file).unwrap();
+        let want = expected_rewrite(&input, &p, RewriteOptions::default());
+        let want_replies = mock_replies(&want);
+        for (k, split) in splits.iter().enumerate() {
+            let mut s = Sender::connect(daemon.addr);
+            match split {
+                None => s.write(&input).unwrap(),
+                Some(max) => s.write_segmented(&input, *max, 17 + k as u64),
+            }
+            s.finish();
+            let replies = s.replies();
+            sessions += 1;
+            let closed = mock.closed_connections(sessions);
+            let got = std::fs::read(&capture).unwrap()[offset..].to_vec();
+            offset += closed[sessions - 1].bytes as usize;
+            let name = file.file_name().unwrap().to_string_lossy();
+            assert!(
+                got[..closed[sessions - 1].bytes as usize] == want[..],
+                "{name}, split {split:?}: {}",
+                first_difference(&got, &want)
+            );
+            assert_eq!(replies, want_replies, "{name}, split {split:?}");
+        }
+    }
+    assert!(sessions >= 15);
+}
