@@ -2,8 +2,8 @@
 //! does it (`protocol/PROTOCOL.md`, "What the controller executes"), so that the mock
 //! behaves like the real module:
 //!
-//! - the `%%%` header and the framing lines (`MODULE`, `PROC`, `ENDPROC`, `ENDMODULE`, …)
-//!   are skipped;
+//! - the `%%%` header (from a line starting with `%` to the next one) and the framing
+//!   lines (`MODULE`, `PROC`, `ENDPROC`, `ENDMODULE`, …) are skipped;
 //! - a `jointtarget` declaration with a literal value is kept in a table; other
 //!   declarations are skipped;
 //! - `MoveAbsJ` with an inline target, or a name from the table, is executed;
@@ -19,6 +19,64 @@ use std::collections::HashMap;
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
 /// Most tokens in one statement (a statement of 64 KiB has far fewer).
 pub const MAX_TOKENS: usize = 16 * 1024;
+
+/// Why the controller side cannot execute a statement: the word after the line number in
+/// `ERR <line> <code>: <detail>` (`protocol/PROTOCOL.md`, "Controller errors").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrCode {
+    /// A statement that is neither a declaration nor `MoveAbsJ` (`IF`, `MoveL`, `WaitTime`…).
+    Unsupported,
+    /// `MoveAbsJ name` with no `jointtarget` declaration of `name` seen.
+    UnknownTarget,
+    /// `MoveAbsJ name` where `name` was declared without a literal value.
+    NoValue,
+    /// A target other than an inline literal or a declared name: array element, record
+    /// component, function result.
+    UnsupportedTarget,
+    /// A jointtarget literal or declaration that is not `[[6 numbers],[6 numbers]]`.
+    Malformed,
+    /// A joint value outside the robot's limits.
+    JointLimit,
+    /// A line, statement or token longer than the controller side accepts.
+    TooLong,
+    /// The declaration table is full (the RAPID module's fixed-size table).
+    TableFull,
+    /// The controller failed to execute the move (the RAPID module's error handler).
+    Motion,
+}
+
+impl ErrCode {
+    /// Every code, for documentation checks.
+    pub const ALL: [ErrCode; 9] = [
+        ErrCode::Unsupported,
+        ErrCode::UnknownTarget,
+        ErrCode::NoValue,
+        ErrCode::UnsupportedTarget,
+        ErrCode::Malformed,
+        ErrCode::JointLimit,
+        ErrCode::TooLong,
+        ErrCode::TableFull,
+        ErrCode::Motion,
+    ];
+
+    /// The word on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrCode::Unsupported => "unsupported",
+            ErrCode::UnknownTarget => "unknown-target",
+            ErrCode::NoValue => "no-value",
+            ErrCode::UnsupportedTarget => "unsupported-target",
+            ErrCode::Malformed => "malformed",
+            ErrCode::JointLimit => "joint-limit",
+            ErrCode::TooLong => "too-long",
+            ErrCode::TableFull => "table-full",
+            ErrCode::Motion => "motion",
+        }
+    }
+}
+
+/// A statement that cannot be executed: the code and a detail for the person.
+type Fault = (ErrCode, String);
 
 /// What the interpreter asks the controller to do.
 #[derive(Clone, Debug, PartialEq)]
@@ -36,8 +94,10 @@ pub enum Action {
     Error {
         /// 1-based line.
         line: u64,
-        /// Why.
-        reason: String,
+        /// What kind of fault.
+        code: ErrCode,
+        /// The detail.
+        detail: String,
     },
 }
 
@@ -127,7 +187,10 @@ impl Interpreter {
         if self.partial.len() > MAX_LINE_BYTES {
             self.fail(
                 self.line + 1,
-                format!("line longer than {MAX_LINE_BYTES} bytes"),
+                (
+                    ErrCode::TooLong,
+                    format!("line longer than {MAX_LINE_BYTES} bytes"),
+                ),
                 actions,
             );
         }
@@ -143,9 +206,9 @@ impl Interpreter {
         self.tokens.clear();
     }
 
-    fn fail(&mut self, line: u64, reason: String, actions: &mut Vec<Action>) {
+    fn fail(&mut self, line: u64, (code, detail): Fault, actions: &mut Vec<Action>) {
         if !self.halted {
-            actions.push(Action::Error { line, reason });
+            actions.push(Action::Error { line, code, detail });
         }
         self.halted = true;
         self.tokens.clear();
@@ -160,11 +223,11 @@ impl Interpreter {
         let text = raw.strip_suffix(b"\r").unwrap_or(raw);
         let trimmed = text.trim_ascii();
         if self.in_header {
-            self.in_header = trimmed != b"%%%";
+            self.in_header = !trimmed.starts_with(b"%");
             return;
         }
         if self.tokens.is_empty() {
-            if trimmed == b"%%%" {
+            if trimmed.starts_with(b"%") {
                 self.in_header = true;
                 return;
             }
@@ -238,7 +301,10 @@ impl Interpreter {
             if self.tokens.len() > MAX_TOKENS {
                 self.fail(
                     self.line,
-                    format!("statement longer than {MAX_TOKENS} tokens"),
+                    (
+                        ErrCode::TooLong,
+                        format!("statement longer than {MAX_TOKENS} tokens"),
+                    ),
                     actions,
                 );
                 return;
@@ -260,8 +326,8 @@ impl Interpreter {
                 self.declaration(&t[1..]).map(|()| None)
             }
             Some(Token::Word(w)) if eq(w, "MOVEABSJ") => self.move_target(&t[1..]).map(Some),
-            Some(Token::Word(w)) => Err(format!("unsupported statement `{w}`")),
-            _ => Err("unsupported statement".to_string()),
+            Some(Token::Word(w)) => Err((ErrCode::Unsupported, w.clone())),
+            _ => Err((ErrCode::Unsupported, "a statement without a keyword".into())),
         };
         match result {
             Ok(None) => {}
@@ -273,17 +339,20 @@ impl Interpreter {
                     q_deg,
                 });
             }
-            Err(reason) => self.fail(line, reason, actions),
+            Err(fault) => self.fail(line, fault, actions),
         }
     }
 
-    fn declaration(&mut self, t: &[Token]) -> Result<(), String> {
+    fn declaration(&mut self, t: &[Token]) -> Result<(), Fault> {
         match t.first() {
             Some(Token::Word(ty)) if eq(ty, "JOINTTARGET") => {}
             _ => return Ok(()),
         }
         let Some(Token::Word(name)) = t.get(1) else {
-            return Err("jointtarget declaration without a name".into());
+            return Err((
+                ErrCode::Malformed,
+                "jointtarget declaration without a name".into(),
+            ));
         };
         let key = name.to_ascii_uppercase();
         match t.get(2) {
@@ -294,21 +363,22 @@ impl Interpreter {
                 self.table.insert(key, Declared::Array);
             }
             Some(Token::Assign) => {
-                let (rax, used) =
-                    parse_jointtarget(&t[3..]).map_err(|m| format!("jointtarget `{name}`: {m}"))?;
+                let (rax, used) = parse_jointtarget(&t[3..])
+                    .map_err(|m| (ErrCode::Malformed, format!("{name}: {m}")))?;
                 if used != t.len() - 3 {
-                    return Err(format!(
-                        "jointtarget `{name}`: only a literal value can be kept"
+                    return Err((
+                        ErrCode::Malformed,
+                        format!("{name}: only a literal value can be kept"),
                     ));
                 }
                 self.table.insert(key, Declared::Value(rax));
             }
-            Some(_) => return Err(format!("malformed jointtarget declaration `{name}`")),
+            Some(_) => return Err((ErrCode::Malformed, format!("declaration of {name}"))),
         }
         Ok(())
     }
 
-    fn move_target(&self, t: &[Token]) -> Result<[f64; 6], String> {
+    fn move_target(&self, t: &[Token]) -> Result<[f64; 6], Fault> {
         let mut t = t;
         if matches!(t, [Token::Punct(b'\\'), Token::Word(w), ..] if eq(w, "CONC")) {
             t = &t[2..];
@@ -318,7 +388,7 @@ impl Interpreter {
         }
         let q = match t.first() {
             Some(Token::Punct(b'[')) => {
-                let (rax, used) = parse_jointtarget(t).map_err(|m| format!("MoveAbsJ: {m}"))?;
+                let (rax, used) = parse_jointtarget(t).map_err(|m| (ErrCode::Malformed, m))?;
                 check_after_target(t.get(used))?;
                 rax
             }
@@ -326,23 +396,21 @@ impl Interpreter {
                 check_after_target(t.get(1))?;
                 match self.table.get(&name.to_ascii_uppercase()) {
                     Some(Declared::Value(q)) => *q,
-                    Some(Declared::NoValue) => {
-                        return Err(format!("target `{name}` was declared without a value"))
-                    }
+                    Some(Declared::NoValue) => return Err((ErrCode::NoValue, name.clone())),
                     Some(Declared::Array) => {
-                        return Err(format!("target `{name}` is an array"));
+                        return Err((ErrCode::UnsupportedTarget, format!("{name} is an array")))
                     }
-                    None => return Err(format!("unknown target `{name}`")),
+                    None => return Err((ErrCode::UnknownTarget, name.clone())),
                 }
             }
-            _ => return Err("MoveAbsJ without a target".into()),
+            _ => return Err((ErrCode::Malformed, "MoveAbsJ without a target".into())),
         };
         for (k, v) in q.iter().enumerate() {
             let (lo, hi) = self.limits_deg[k];
             if !(lo..=hi).contains(v) {
-                return Err(format!(
-                    "joint {} = {v} is outside its limits [{lo}, {hi}]",
-                    k + 1
+                return Err((
+                    ErrCode::JointLimit,
+                    format!("joint {} = {v} is outside [{lo}, {hi}]", k + 1),
                 ));
             }
         }
@@ -352,10 +420,13 @@ impl Interpreter {
 
 /// After the target comes the next argument (`,`) or a switch (`\NoEOffs`, `\ID`);
 /// anything else (`{`, `.`, `(`) means an array element, a record component or a call.
-fn check_after_target(next: Option<&Token>) -> Result<(), String> {
+fn check_after_target(next: Option<&Token>) -> Result<(), Fault> {
     match next {
         Some(Token::Punct(b',')) | Some(Token::Punct(b'\\')) => Ok(()),
-        _ => Err("unsupported target: only an inline jointtarget or a declared name".into()),
+        _ => Err((
+            ErrCode::UnsupportedTarget,
+            "only an inline jointtarget or a declared name".into(),
+        )),
     }
 }
 
@@ -524,30 +595,33 @@ ENDMODULE";
 IF b\n  MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n\
 MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n");
         assert_eq!(a.len(), 2);
-        assert!(matches!(&a[1], Action::Error { line: 3, reason } if reason.contains("`IF`")));
+        assert!(matches!(
+            &a[1],
+            Action::Error { line: 3, code: ErrCode::Unsupported, detail } if detail == "IF"
+        ));
     }
 
     #[test]
     fn unresolvable_targets_are_errors() {
-        let cases: [(&[u8], &str); 6] = [
-            (b"MoveAbsJ jX, v1, fine, t;", "unknown target `jX`"),
-            (b"VAR jointtarget j;\nMoveAbsJ j, v1, fine, t;", "without a value"),
+        let cases: [(&[u8], ErrCode); 6] = [
+            (b"MoveAbsJ jX, v1, fine, t;", ErrCode::UnknownTarget),
+            (b"VAR jointtarget j;\nMoveAbsJ j, v1, fine, t;", ErrCode::NoValue),
             (
                 b"CONST jointtarget a{2} := [[[1,2,3,4,5,6],[0,0,0,0,0,0]],[[1,2,3,4,5,6],[0,0,0,0,0,0]]];\nMoveAbsJ a{1}, v1, fine, t;",
-                "unsupported target",
+                ErrCode::UnsupportedTarget,
             ),
-            (b"MoveAbsJ p.robax, v1, fine, t;", "unsupported target"),
-            (b"MoveAbsJ CJointT(), v1, fine, t;", "unsupported target"),
+            (b"MoveAbsJ p.robax, v1, fine, t;", ErrCode::UnsupportedTarget),
+            (b"MoveAbsJ CJointT(), v1, fine, t;", ErrCode::UnsupportedTarget),
             (
                 b"MoveAbsJ [[1,2,3,4,5],[0,0,0,0,0,0]], v1, fine, t;",
-                "expected `,`",
+                ErrCode::Malformed,
             ),
         ];
         for (text, want) in cases {
             let a = run(text);
             let last = a.last().unwrap();
             assert!(
-                matches!(last, Action::Error { reason, .. } if reason.contains(want)),
+                matches!(last, Action::Error { code, .. } if *code == want),
                 "{}: {a:?}",
                 String::from_utf8_lossy(text)
             );
@@ -558,7 +632,10 @@ MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n");
     #[test]
     fn a_target_outside_the_joint_limits_is_not_executed() {
         let a = run(b"MoveAbsJ [[0,111,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1, fine, t;\n");
-        assert!(matches!(&a[..], [Action::Error { reason, .. }] if reason.contains("joint 2")));
+        assert!(matches!(
+            &a[..],
+            [Action::Error { code: ErrCode::JointLimit, detail, .. }] if detail.starts_with("joint 2")
+        ));
     }
 
     #[test]

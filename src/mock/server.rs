@@ -10,7 +10,7 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
-use super::interpreter::{Action, Interpreter};
+use super::interpreter::{Action, ErrCode, Interpreter};
 use super::ledger::Ledger;
 use super::MockConfig;
 use crate::kinematics::{deg_to_rad, Kinematics};
@@ -24,10 +24,14 @@ pub fn ack_line(n: u64, line: u64) -> String {
     format!("ACK {n} {line}\n")
 }
 
-/// `ERR <line> <reason>`: the statement ending on `line` cannot be executed; nothing more
-/// will be on this connection.
-pub fn error_line(line: u64, reason: &str) -> String {
-    format!("ERR {line} {}\n", reason.replace(['\r', '\n'], " "))
+/// `ERR <line> <code>: <detail>`: the statement ending on `line` cannot be executed;
+/// nothing more will be executed on this connection.
+pub fn error_line(line: u64, code: ErrCode, detail: &str) -> String {
+    format!(
+        "ERR {line} {}: {}\n",
+        code.as_str(),
+        detail.replace(['\r', '\n'], " ")
+    )
 }
 
 /// `DONE <n>`: end of stream seen; `n` moves were executed. The last line before closing.
@@ -158,9 +162,9 @@ async fn serve(
                         });
                     }
                 }
-                Action::Error { line, reason } => {
-                    tracing::warn!(line, "halted: {reason}");
-                    replies.push_str(&error_line(line, &reason));
+                Action::Error { line, code, detail } => {
+                    tracing::warn!(line, "halted: {}: {detail}", code.as_str());
+                    replies.push_str(&error_line(line, code, &detail));
                 }
             }
         }

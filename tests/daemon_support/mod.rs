@@ -384,7 +384,7 @@ pub fn mock_replies(stream: &[u8]) -> String {
     for a in actions {
         match a {
             Action::Move { n, line, .. } => out.push_str(&ack_line(n, line)),
-            Action::Error { line, reason } => out.push_str(&error_line(line, &reason)),
+            Action::Error { line, code, detail } => out.push_str(&error_line(line, code, &detail)),
         }
     }
     out.push_str(&done_line(it.moves()));
