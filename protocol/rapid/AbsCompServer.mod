@@ -1,0 +1,642 @@
+MODULE AbsCompServer
+  !------------------------------------------------------------------------------
+  ! abscomp: the controller side of protocol/PROTOCOL.md for IRC5 / OmniCore.
+  !
+  ! The daemon (abscomp serve) connects here and streams a RAPID program as text,
+  ! its joint targets already compensated. This module reads the stream in
+  ! order, keeps the jointtarget declarations it receives in a table, executes
+  ! every MoveAbsJ (inline target or declared name) and answers, one line each:
+  !
+  !   ACK <n> <line>               move n, whose statement ended on <line>, done
+  !   ERR <line> <code>: <detail>  statement cannot be executed; nothing more
+  !                                is executed until the end of the stream
+  !   DONE <n>                     end of stream; n moves were executed
+  !
+  ! Codes: unsupported, unknown-target, no-value, unsupported-target, malformed,
+  ! joint-limit, too-long, table-full, motion (see PROTOCOL.md).
+  !
+  ! Every move uses the speed, zone and tool declared below; the statement's
+  ! own arguments after the target are not read.
+  !
+  ! Written for this project and checked only statically (it scans with the
+  ! abscomp RAPID scanner, and its replies are in PROTOCOL.md); it has not run
+  ! on a controller. Read protocol/rapid/README.md before using it.
+  !------------------------------------------------------------------------------
+
+  !--- Settings: adapt to the cell ----------------------------------------------
+  ! Address and port to listen on (the controller's own address on the cell LAN).
+  CONST string ABS_ADDRESS := "192.168.125.1";
+  CONST num ABS_PORT := 1025;
+  ! Motion data of every move (v100, fine, tool0 as literals).
+  CONST speeddata abs_speed := [100,500,5000,1000];
+  CONST zonedata abs_zone := [TRUE,0,0,0,0,0,0];
+  PERS tooldata abs_tool := [TRUE,[[0,0,0],[1,0,0,0]],[0.001,[0,0,0.001],[1,0,0,0],0,0,0]];
+  ! Joint limits checked before each move, degrees (ABB IRB 120 data sheet).
+  CONST num ABS_MIN_DEG{6} := [-165,-110,-90,-160,-120,-400];
+  CONST num ABS_MAX_DEG{6} := [165,110,70,160,120,400];
+  ! Size of the declaration table.
+  CONST num ABS_TABLE_SIZE := 200;
+
+  !--- Constants of the reader --------------------------------------------------
+  ! Lexer modes.
+  CONST num M_CODE := 0;
+  CONST num M_STRING := 1;
+  CONST num M_COMMENT := 2;
+  CONST num M_HEADER := 3;
+  CONST num M_SKIP := 4;
+  ! Token codes besides characters.
+  CONST num T_ASSIGN := 256;
+  CONST num T_STRING := 257;
+  ! Statement states.
+  CONST num S_START := 0;
+  CONST num S_DECL := 1;
+  CONST num S_DECL_NAME := 2;
+  CONST num S_DECL_AFTER := 3;
+  CONST num S_DECL_ARRAY := 4;
+  CONST num S_DECL_DONE := 5;
+  CONST num S_MOVE := 6;
+  CONST num S_MOVE_SWITCH := 7;
+  CONST num S_MOVE_CONC := 8;
+  CONST num S_MOVE_NAMED := 9;
+  CONST num S_LIT := 10;
+  CONST num S_LIT_AFTER := 11;
+  CONST num S_READY := 12;
+  CONST num S_SKIP := 13;
+  CONST num S_UNSUPPORTED := 14;
+  CONST num S_BAD := 15;
+  ! Kinds of table entries.
+  CONST num K_VALUE := 1;
+  CONST num K_NO_VALUE := 2;
+  CONST num K_ARRAY := 3;
+
+  !--- Sockets --------------------------------------------------------------------
+  VAR socketdev abs_server;
+  VAR socketdev abs_client;
+  VAR string abs_peer;
+  VAR rawbytes abs_rx;
+  VAR bool abs_eof;
+  VAR bool abs_receiving;
+
+  !--- Session ----------------------------------------------------------------------
+  VAR num abs_moves;
+  VAR bool abs_halted;
+  VAR string abs_tab_name{ABS_TABLE_SIZE};
+  VAR num abs_tab_kind{ABS_TABLE_SIZE};
+  VAR num abs_tab_val{ABS_TABLE_SIZE,12};
+  VAR num abs_tab_count;
+  VAR jointtarget abs_target;
+
+  !--- Lexer ------------------------------------------------------------------------
+  VAR num abs_line;
+  VAR num abs_mode;
+  VAR bool abs_line_blank;
+  VAR string abs_word;
+  VAR bool abs_in_word;
+  VAR bool abs_word_num;
+  VAR bool abs_word_first;
+  VAR bool abs_colon;
+  VAR bool abs_quote;
+
+  !--- Statement --------------------------------------------------------------------
+  VAR num abs_st;
+  VAR num abs_ntok;
+  VAR bool abs_local;
+  VAR bool abs_local_first;
+  VAR string abs_first;
+  VAR string abs_name;
+  VAR bool abs_named;
+  VAR bool abs_is_decl;
+  VAR num abs_lit;
+  VAR num abs_part;
+  VAR num abs_k;
+  VAR num abs_sign;
+  VAR bool abs_signed;
+  VAR num abs_vals{12};
+  VAR string abs_bad_code;
+  VAR string abs_bad_detail;
+
+  PROC main()
+    abs_open_server;
+    WHILE TRUE DO
+      abs_serve_one;
+    ENDWHILE
+  ENDPROC
+
+  ! Opens the listening socket.
+  PROC abs_open_server()
+    SocketClose abs_server;
+    SocketCreate abs_server;
+    SocketBind abs_server, ABS_ADDRESS, ABS_PORT;
+    SocketListen abs_server;
+    TPWrite "abscomp: listening on port " + NumToStr(ABS_PORT, 0);
+  ENDPROC
+
+  ! Accepts one sender (the daemon) and serves it to the end of its stream.
+  PROC abs_serve_one()
+    SocketAccept abs_server, abs_client \ClientAddress:=abs_peer \Time:=WAIT_MAX;
+    TPWrite "abscomp: connection from " + abs_peer;
+    abs_session;
+    SocketClose abs_client;
+  ERROR
+    ! A broken connection or socket: close it and listen again.
+    ErrWrite \W, "abscomp", "Connection ended by error " + NumToStr(ERRNO, 0);
+    SocketClose abs_client;
+    IF SocketGetStatus(abs_server) <> SOCKET_LISTENING THEN
+      WaitTime 1;
+      abs_open_server;
+    ENDIF
+    RETURN;
+  ENDPROC
+
+  ! One stream: read to its end (the sender half-closes), then DONE.
+  PROC abs_session()
+    abs_reset_session;
+    WHILE NOT abs_eof DO
+      abs_receiving := TRUE;
+      SocketReceive abs_client \RawData:=abs_rx \Time:=WAIT_MAX;
+      abs_receiving := FALSE;
+      abs_feed;
+    ENDWHILE
+    ! A last line without a line feed still counts; an unterminated statement is
+    ! dropped, never executed.
+    abs_end_line;
+    abs_send "DONE " + NumToStr(abs_moves, 0);
+  ERROR
+    IF ERRNO = ERR_SOCK_CLOSED AND abs_receiving THEN
+      ! The end of the stream.
+      abs_receiving := FALSE;
+      abs_eof := TRUE;
+      ClearRawBytes abs_rx;
+      TRYNEXT;
+    ENDIF
+    RAISE;
+  ENDPROC
+
+  PROC abs_reset_session()
+    abs_eof := FALSE;
+    abs_receiving := FALSE;
+    abs_moves := 0;
+    abs_halted := FALSE;
+    abs_tab_count := 0;
+    abs_line := 1;
+    abs_mode := M_CODE;
+    abs_line_blank := TRUE;
+    abs_in_word := FALSE;
+    abs_colon := FALSE;
+    abs_quote := FALSE;
+    abs_reset_statement;
+  ENDPROC
+
+  PROC abs_reset_statement()
+    abs_st := S_START;
+    abs_ntok := 0;
+    abs_local := FALSE;
+    abs_local_first := FALSE;
+    abs_first := "";
+    abs_name := "";
+    abs_named := FALSE;
+    abs_is_decl := FALSE;
+    abs_lit := 0;
+    abs_part := 1;
+    abs_k := 0;
+    abs_sign := 1;
+    abs_signed := FALSE;
+  ENDPROC
+
+  ! Sends one reply line.
+  PROC abs_send(string text)
+    SocketSend abs_client \Str:=text + "\0A";
+  ENDPROC
+
+  ! Reports a statement that cannot be executed and stops executing.
+  PROC abs_fail(string code, string detail)
+    VAR string shown;
+    IF abs_halted RETURN;
+    shown := detail;
+    IF StrLen(shown) > 40 shown := StrPart(shown, 1, 40);
+    abs_send "ERR " + NumToStr(abs_line, 0) + " " + code + ": " + shown;
+    abs_halted := TRUE;
+    TPWrite "abscomp: halted at line " + NumToStr(abs_line, 0) + ": " + code;
+  ENDPROC
+
+  ! Marks the statement bad; the error is reported at its ';'.
+  PROC abs_bad(string code, string detail)
+    IF abs_st <> S_BAD THEN
+      abs_st := S_BAD;
+      abs_bad_code := code;
+      abs_bad_detail := detail;
+    ENDIF
+  ENDPROC
+
+  ! The bytes of one receive (at most 1024).
+  PROC abs_feed()
+    VAR num c;
+    FOR i FROM 1 TO RawBytesLen(abs_rx) DO
+      IF abs_halted RETURN;
+      UnpackRawBytes abs_rx, i, c \IntX:=USINT;
+      abs_char c;
+    ENDFOR
+  ENDPROC
+
+  ! One byte of the stream.
+  PROC abs_char(num c)
+    IF c = 10 THEN
+      abs_end_line;
+      RETURN;
+    ENDIF
+    TEST abs_mode
+    CASE M_COMMENT, M_SKIP:
+      RETURN;
+    CASE M_HEADER:
+      IF abs_line_blank AND c = 37 THEN
+        ! A line starting with '%' closes the header.
+        abs_mode := M_SKIP;
+      ENDIF
+      IF c <> 32 AND c <> 9 AND c <> 13 abs_line_blank := FALSE;
+      RETURN;
+    CASE M_STRING:
+      IF abs_quote THEN
+        abs_quote := FALSE;
+        IF c = 34 RETURN;
+        abs_mode := M_CODE;
+      ELSE
+        IF c = 34 abs_quote := TRUE;
+        RETURN;
+      ENDIF
+    ENDTEST
+    abs_code_char c;
+  ENDPROC
+
+  ! One byte outside strings and comments.
+  PROC abs_code_char(num c)
+    IF abs_colon THEN
+      abs_colon := FALSE;
+      IF c = 61 THEN
+        abs_token_punct T_ASSIGN;
+        RETURN;
+      ENDIF
+      abs_token_punct 58;
+    ENDIF
+    IF abs_in_word THEN
+      IF abs_word_continues(c) THEN
+        IF StrLen(abs_word) >= 80 THEN
+          abs_fail "too-long", "a name or number over 80 characters";
+          RETURN;
+        ENDIF
+        abs_word := abs_word + ByteToStr(c \Char);
+        RETURN;
+      ENDIF
+      abs_end_word;
+      IF abs_halted OR abs_mode <> M_CODE RETURN;
+    ENDIF
+    IF c = 32 OR c = 9 OR c = 13 RETURN;
+    IF abs_line_blank AND abs_ntok = 0 AND c = 37 THEN
+      ! '%%%' header: skipped up to the next line starting with '%'.
+      abs_mode := M_HEADER;
+      abs_line_blank := FALSE;
+      RETURN;
+    ENDIF
+    IF abs_is_word_start(c) THEN
+      abs_in_word := TRUE;
+      abs_word_first := abs_line_blank;
+      abs_word_num := (c >= 48 AND c <= 57) OR c = 46;
+      abs_word := ByteToStr(c \Char);
+      abs_line_blank := FALSE;
+      RETURN;
+    ENDIF
+    abs_line_blank := FALSE;
+    TEST c
+    CASE 33:
+      abs_mode := M_COMMENT;
+    CASE 34:
+      abs_mode := M_STRING;
+      abs_quote := FALSE;
+      abs_token_punct T_STRING;
+    CASE 58:
+      abs_colon := TRUE;
+    CASE 59:
+      abs_statement_end;
+    DEFAULT:
+      abs_token_punct c;
+    ENDTEST
+  ENDPROC
+
+  FUNC bool abs_is_word_start(num c)
+    RETURN (c >= 65 AND c <= 90) OR (c >= 97 AND c <= 122) OR (c >= 48 AND c <= 57) OR c = 95 OR c = 46;
+  ENDFUNC
+
+  FUNC bool abs_word_continues(num c)
+    VAR string last;
+    IF (c >= 65 AND c <= 90) OR (c >= 97 AND c <= 122) OR (c >= 48 AND c <= 57) RETURN TRUE;
+    IF abs_word_num THEN
+      IF c = 46 RETURN TRUE;
+      IF c = 43 OR c = 45 THEN
+        last := StrPart(abs_word, StrLen(abs_word), 1);
+        RETURN last = "E" OR last = "e";
+      ENDIF
+      RETURN FALSE;
+    ENDIF
+    RETURN c = 95;
+  ENDFUNC
+
+  ! The end of a line: tokens end, comments and skipped lines end, lines count.
+  PROC abs_end_line()
+    IF abs_in_word abs_end_word;
+    IF abs_colon THEN
+      abs_colon := FALSE;
+      abs_token_punct 58;
+    ENDIF
+    abs_quote := FALSE;
+    IF abs_mode <> M_HEADER abs_mode := M_CODE;
+    abs_line := abs_line + 1;
+    abs_line_blank := TRUE;
+  ENDPROC
+
+  PROC abs_end_word()
+    abs_in_word := FALSE;
+    abs_token_word abs_word;
+  ENDPROC
+
+  FUNC bool abs_is_framing(string w)
+    RETURN w = "MODULE" OR w = "ENDMODULE" OR w = "PROC" OR w = "ENDPROC" OR w = "FUNC" OR w = "ENDFUNC" OR w = "TRAP" OR w = "ENDTRAP";
+  ENDFUNC
+
+  ! A name, keyword or number.
+  PROC abs_token_word(string word)
+    VAR string w;
+    VAR num value;
+    w := StrMap(word, STR_LOWER, STR_UPPER);
+    ! Framing lines (MODULE, PROC, ENDPROC, ...) are skipped to their end.
+    IF (abs_ntok = 0 AND abs_word_first) OR (abs_ntok = 1 AND abs_local_first) THEN
+      IF abs_is_framing(w) THEN
+        abs_mode := M_SKIP;
+        abs_reset_statement;
+        RETURN;
+      ENDIF
+    ENDIF
+    abs_ntok := abs_ntok + 1;
+    TEST abs_st
+    CASE S_START:
+      IF w = "LOCAL" OR w = "TASK" THEN
+        abs_local := TRUE;
+        abs_local_first := abs_ntok = 1 AND abs_word_first;
+      ELSEIF w = "CONST" OR w = "VAR" OR w = "PERS" THEN
+        abs_st := S_DECL;
+      ELSEIF w = "MOVEABSJ" THEN
+        abs_st := S_MOVE;
+      ELSE
+        abs_st := S_UNSUPPORTED;
+        abs_first := word;
+      ENDIF
+    CASE S_DECL:
+      IF w = "JOINTTARGET" THEN
+        abs_st := S_DECL_NAME;
+      ELSE
+        abs_st := S_SKIP;
+      ENDIF
+    CASE S_DECL_NAME:
+      abs_name := w;
+      abs_st := S_DECL_AFTER;
+    CASE S_DECL_AFTER:
+      abs_bad "malformed", "declaration of " + abs_name;
+    CASE S_DECL_DONE:
+      abs_bad "malformed", abs_name + ": only a literal value can be kept";
+    CASE S_MOVE, S_MOVE_CONC:
+      IF abs_word_num THEN
+        abs_bad "malformed", "MoveAbsJ without a target";
+      ELSE
+        abs_name := w;
+        abs_named := TRUE;
+        abs_st := S_MOVE_NAMED;
+      ENDIF
+    CASE S_MOVE_SWITCH:
+      IF w = "CONC" THEN
+        abs_st := S_MOVE_CONC;
+      ELSE
+        abs_bad "malformed", "MoveAbsJ without a target";
+      ENDIF
+    CASE S_MOVE_NAMED, S_LIT_AFTER:
+      abs_bad "unsupported-target", "only an inline jointtarget or a declared name";
+    CASE S_LIT:
+      IF abs_lit <> 2 OR NOT abs_word_num THEN
+        abs_bad "malformed", "expected a number in the jointtarget";
+      ELSEIF NOT StrToVal(word, value) THEN
+        abs_bad "malformed", word + " is not a number";
+      ELSE
+        abs_k := abs_k + 1;
+        abs_vals{(abs_part - 1) * 6 + abs_k} := abs_sign * value;
+        abs_sign := 1;
+        abs_signed := FALSE;
+        abs_lit := 3;
+      ENDIF
+    DEFAULT:
+      ! S_DECL_ARRAY, S_READY, S_SKIP, S_UNSUPPORTED, S_BAD: the rest does not matter.
+    ENDTEST
+  ENDPROC
+
+  ! Punctuation (a character code), ':=' (T_ASSIGN) or a string (T_STRING).
+  PROC abs_token_punct(num t)
+    abs_ntok := abs_ntok + 1;
+    TEST abs_st
+    CASE S_START:
+      abs_st := S_UNSUPPORTED;
+      abs_first := "a statement without a keyword";
+    CASE S_DECL:
+      abs_st := S_SKIP;
+    CASE S_DECL_NAME:
+      abs_bad "malformed", "jointtarget declaration without a name";
+    CASE S_DECL_AFTER:
+      IF t = 123 THEN
+        abs_st := S_DECL_ARRAY;
+      ELSEIF t = T_ASSIGN THEN
+        abs_is_decl := TRUE;
+        abs_st := S_LIT;
+        abs_lit := 0;
+      ELSE
+        abs_bad "malformed", "declaration of " + abs_name;
+      ENDIF
+    CASE S_DECL_DONE:
+      abs_bad "malformed", abs_name + ": only a literal value can be kept";
+    CASE S_MOVE, S_MOVE_CONC:
+      IF t = 92 AND abs_st = S_MOVE THEN
+        abs_st := S_MOVE_SWITCH;
+      ELSEIF t = 44 AND abs_st = S_MOVE_CONC THEN
+        abs_st := S_MOVE;
+      ELSEIF t = 91 THEN
+        abs_st := S_LIT;
+        abs_lit := 0;
+        abs_lit_punct t;
+      ELSE
+        abs_bad "malformed", "MoveAbsJ without a target";
+      ENDIF
+    CASE S_MOVE_SWITCH:
+      abs_bad "malformed", "MoveAbsJ without a target";
+    CASE S_MOVE_NAMED, S_LIT_AFTER:
+      IF t = 44 OR t = 92 THEN
+        abs_st := S_READY;
+      ELSE
+        abs_bad "unsupported-target", "only an inline jointtarget or a declared name";
+      ENDIF
+    CASE S_LIT:
+      abs_lit_punct t;
+    DEFAULT:
+    ENDTEST
+  ENDPROC
+
+  ! The literal [[r1,...,r6],[e1,...,e6]], one punctuation token at a time.
+  ! abs_lit: 0 outer '[', 1 inner '[', 2 number, 3 ',' or ']', 4 ',' between
+  ! the parts, 5 outer ']'.
+  PROC abs_lit_punct(num t)
+    TEST abs_lit
+    CASE 0:
+      IF t = 91 THEN
+        abs_lit := 1;
+        RETURN;
+      ENDIF
+    CASE 1:
+      IF t = 91 THEN
+        abs_k := 0;
+        abs_lit := 2;
+        RETURN;
+      ENDIF
+    CASE 2:
+      IF (t = 45 OR t = 43) AND NOT abs_signed THEN
+        abs_signed := TRUE;
+        IF t = 45 abs_sign := -1;
+        RETURN;
+      ENDIF
+    CASE 3:
+      IF t = 44 AND abs_k < 6 THEN
+        abs_lit := 2;
+        RETURN;
+      ELSEIF t = 93 AND abs_k = 6 THEN
+        IF abs_part = 1 THEN
+          abs_lit := 4;
+        ELSE
+          abs_lit := 5;
+        ENDIF
+        RETURN;
+      ENDIF
+    CASE 4:
+      IF t = 44 THEN
+        abs_part := 2;
+        abs_lit := 1;
+        RETURN;
+      ENDIF
+    CASE 5:
+      IF t = 93 THEN
+        IF abs_is_decl THEN
+          abs_st := S_DECL_DONE;
+        ELSE
+          abs_st := S_LIT_AFTER;
+        ENDIF
+        RETURN;
+      ENDIF
+    ENDTEST
+    abs_bad "malformed", "not a jointtarget [[6 numbers],[6 numbers]]";
+  ENDPROC
+
+  ! A ';': the statement is complete.
+  PROC abs_statement_end()
+    TEST abs_st
+    CASE S_START:
+      IF abs_ntok > 0 abs_fail "unsupported", "a statement without a keyword";
+    CASE S_DECL_NAME:
+      abs_fail "malformed", "jointtarget declaration without a name";
+    CASE S_DECL_AFTER:
+      abs_declare abs_name, K_NO_VALUE;
+    CASE S_DECL_ARRAY:
+      abs_declare abs_name, K_ARRAY;
+    CASE S_DECL_DONE:
+      abs_declare abs_name, K_VALUE;
+    CASE S_MOVE, S_MOVE_SWITCH, S_MOVE_CONC, S_LIT:
+      abs_fail "malformed", "MoveAbsJ without a complete target";
+    CASE S_MOVE_NAMED, S_LIT_AFTER:
+      abs_fail "unsupported-target", "only an inline jointtarget or a declared name";
+    CASE S_READY:
+      abs_execute;
+    CASE S_UNSUPPORTED:
+      abs_fail "unsupported", abs_first;
+    CASE S_BAD:
+      abs_fail abs_bad_code, abs_bad_detail;
+    DEFAULT:
+      ! S_DECL, S_SKIP: another declaration or data type, nothing to do.
+    ENDTEST
+    abs_reset_statement;
+  ENDPROC
+
+  ! Index of a declared name, 0 if none.
+  FUNC num abs_lookup(string name)
+    FOR i FROM 1 TO abs_tab_count DO
+      IF abs_tab_name{i} = name RETURN i;
+    ENDFOR
+    RETURN 0;
+  ENDFUNC
+
+  ! Keeps a declaration (a redeclaration replaces the entry).
+  PROC abs_declare(string name, num kind)
+    VAR num i;
+    i := abs_lookup(name);
+    IF i = 0 THEN
+      IF abs_tab_count >= ABS_TABLE_SIZE THEN
+        abs_fail "table-full", name;
+        RETURN;
+      ENDIF
+      abs_tab_count := abs_tab_count + 1;
+      i := abs_tab_count;
+      abs_tab_name{i} := name;
+    ENDIF
+    abs_tab_kind{i} := kind;
+    IF kind = K_VALUE THEN
+      FOR k FROM 1 TO 12 DO
+        abs_tab_val{i, k} := abs_vals{k};
+      ENDFOR
+    ENDIF
+  ENDPROC
+
+  ! A complete MoveAbsJ: resolve, check, move, acknowledge.
+  PROC abs_execute()
+    VAR num i;
+    IF abs_named THEN
+      i := abs_lookup(abs_name);
+      IF i = 0 THEN
+        abs_fail "unknown-target", abs_name;
+        RETURN;
+      ELSEIF abs_tab_kind{i} = K_NO_VALUE THEN
+        abs_fail "no-value", abs_name;
+        RETURN;
+      ELSEIF abs_tab_kind{i} = K_ARRAY THEN
+        abs_fail "unsupported-target", abs_name + " is an array";
+        RETURN;
+      ENDIF
+      FOR k FROM 1 TO 12 DO
+        abs_vals{k} := abs_tab_val{i, k};
+      ENDFOR
+    ENDIF
+    FOR k FROM 1 TO 6 DO
+      IF abs_vals{k} < ABS_MIN_DEG{k} OR abs_vals{k} > ABS_MAX_DEG{k} THEN
+        abs_fail "joint-limit", "joint " + NumToStr(k, 0) + " = " + NumToStr(abs_vals{k}, 4);
+        RETURN;
+      ENDIF
+    ENDFOR
+    abs_target.robax.rax_1 := abs_vals{1};
+    abs_target.robax.rax_2 := abs_vals{2};
+    abs_target.robax.rax_3 := abs_vals{3};
+    abs_target.robax.rax_4 := abs_vals{4};
+    abs_target.robax.rax_5 := abs_vals{5};
+    abs_target.robax.rax_6 := abs_vals{6};
+    abs_target.extax.eax_a := abs_vals{7};
+    abs_target.extax.eax_b := abs_vals{8};
+    abs_target.extax.eax_c := abs_vals{9};
+    abs_target.extax.eax_d := abs_vals{10};
+    abs_target.extax.eax_e := abs_vals{11};
+    abs_target.extax.eax_f := abs_vals{12};
+    MoveAbsJ abs_target, abs_speed, abs_zone, abs_tool;
+    abs_moves := abs_moves + 1;
+    abs_send "ACK " + NumToStr(abs_moves, 0) + " " + NumToStr(abs_line, 0);
+  ERROR
+    IF ERRNO = ERR_SOCK_CLOSED RAISE;
+    abs_fail "motion", "error " + NumToStr(ERRNO, 0);
+    RETURN;
+  ENDPROC
+ENDMODULE

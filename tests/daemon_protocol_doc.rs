@@ -1,0 +1,159 @@
+//! `protocol/PROTOCOL.md` against the code: every line the daemon, the mock and the RAPID
+//! module can send is specified there; the RAPID module scans cleanly with our own RAPID
+//! scanner and uses exactly the mock's error codes; the worked session of §8 is what the
+//! daemon and the mock really do.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod daemon_support;
+
+use std::collections::BTreeSet;
+
+use abscomp::daemon::reply::{Code, PREFIX};
+use abscomp::mock::interpreter::ErrCode;
+use abscomp::rapid::{scan_targets, FindingKind};
+use daemon_support::*;
+
+fn protocol() -> String {
+    std::fs::read_to_string(root().join("protocol").join("PROTOCOL.md")).unwrap()
+}
+
+fn module() -> String {
+    std::fs::read_to_string(
+        root()
+            .join("protocol")
+            .join("rapid")
+            .join("AbsCompServer.mod"),
+    )
+    .unwrap()
+}
+
+/// The section of the protocol from `heading` to the next `## `.
+fn section<'a>(doc: &'a str, heading: &str) -> &'a str {
+    let start = doc.find(heading).unwrap_or_else(|| panic!("no {heading}"));
+    let rest = &doc[start + heading.len()..];
+    &rest[..rest.find("\n## ").unwrap_or(rest.len())]
+}
+
+/// The string literals that follow `call ` in the module, e.g. the codes of `abs_fail "x"`.
+fn first_arguments(text: &str, call: &str) -> BTreeSet<String> {
+    text.match_indices(&format!("{call} \""))
+        .map(|(at, m)| {
+            let rest = &text[at + m.len()..];
+            rest[..rest.find('"').unwrap()].to_string()
+        })
+        .collect()
+}
+
+#[test]
+fn every_daemon_line_is_specified() {
+    let doc = protocol();
+    let s5 = section(&doc, "## 5. The daemon's own lines");
+    assert!(s5.contains(&format!("\"{PREFIX}\" SP line SP dcode")));
+    for code in Code::ALL {
+        let c = code.as_str();
+        assert!(s5.contains(&format!("\"{c}\"")), "`{c}` not in the grammar");
+        assert!(s5.contains(&format!("| `{c}` |")), "`{c}` not in the table");
+    }
+}
+
+#[test]
+fn every_controller_reply_of_the_mock_and_the_module_is_specified() {
+    let doc = protocol();
+    let s4 = section(&doc, "## 4. Controller");
+    for form in [
+        "\"ACK\" SP n SP line LF",
+        "\"ERR\" SP line SP code \":\" SP detail LF",
+        "\"DONE\" SP n LF",
+    ] {
+        assert!(s4.contains(form), "{form}");
+    }
+    let mock_codes: BTreeSet<String> = ErrCode::ALL
+        .iter()
+        .map(|c| c.as_str().to_string())
+        .collect();
+    for c in &mock_codes {
+        assert!(s4.contains(&format!("\"{c}\"")), "`{c}` not in the grammar");
+        assert!(s4.contains(&format!("| `{c}` |")), "`{c}` not in the table");
+    }
+
+    // The module: one place sends (abs_send), with these three line forms, and its error
+    // codes are exactly the mock's.
+    let m = module();
+    assert_eq!(
+        m.matches("SocketSend ").count(),
+        1,
+        "only abs_send may send"
+    );
+    let sent: BTreeSet<String> = first_arguments(&m, "abs_send")
+        .into_iter()
+        .map(|s| s.trim_end().to_string())
+        .collect();
+    assert_eq!(
+        sent,
+        ["ACK", "DONE", "ERR"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    );
+    assert!(
+        m.contains("abs_send \"ERR \" + NumToStr(abs_line, 0) + \" \" + code + \": \" + shown;")
+    );
+    let mut codes = first_arguments(&m, "abs_fail");
+    codes.extend(first_arguments(&m, "abs_bad"));
+    assert_eq!(codes, mock_codes, "module and mock error codes differ");
+}
+
+#[test]
+fn the_module_scans_cleanly_with_our_rapid_scanner() {
+    let m = module();
+    let scan = scan_targets(m.as_bytes()).unwrap();
+    assert!(scan.targets.is_empty(), "{:?}", scan.targets);
+    assert!(scan.statements > 200, "{} statements", scan.statements);
+    // The only target text cannot reach is the module's own run-time record.
+    assert!(!scan.findings.is_empty());
+    for f in &scan.findings {
+        assert_eq!(f.kind, FindingKind::RuntimeRecord, "{f}");
+        assert!(f.message.contains("abs_target"), "{f}");
+    }
+}
+
+/// The fenced ```text blocks of a section.
+fn text_blocks(s: &str) -> Vec<String> {
+    s.split("```text\n")
+        .skip(1)
+        .map(|b| b[..b.find("```").unwrap()].to_string())
+        .collect()
+}
+
+#[test]
+fn the_worked_session_of_section_8_is_what_really_happens() {
+    let doc = protocol();
+    let s8 = section(&doc, "## 8. A whole session");
+    let blocks = text_blocks(s8);
+    assert_eq!(blocks.len(), 3);
+    let program = blocks[0].replace('\n', "\r\n");
+    let p = params("paper-table-ii.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let audit = dir.path().join("audit.jsonl");
+    let mock = Proc::mock(&["--truth", p.to_str().unwrap()]);
+    let daemon = Proc::daemon(
+        mock.addr,
+        &[
+            "--params",
+            p.to_str().unwrap(),
+            "--audit-log",
+            audit.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(send(daemon.addr, program.as_bytes()), blocks[1]);
+    let rewritten = expected_rewrite(program.as_bytes(), &p, Default::default());
+    let rewritten = String::from_utf8(rewritten).unwrap();
+    let targets: Vec<&str> = s8.split('`').filter(|t| t.starts_with("[[")).collect();
+    assert_eq!(targets.len(), 2);
+    for target in targets {
+        assert!(rewritten.contains(target), "{target} not in:\n{rewritten}");
+    }
+    let refused = program.replacen("[[42,11,", "[[42,111,", 1);
+    assert_eq!(send(daemon.addr, refused.as_bytes()), blocks[2]);
+}
