@@ -5,7 +5,6 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
 mod daemon_support;
 
 use abscomp::rapid::RewriteOptions;
@@ -13,40 +12,6 @@ use daemon_support::*;
 
 /// Statements in the program.
 const STATEMENTS: usize = 200_000;
-
-/// Routines of the program; each has 100 jointtarget and 100 num declarations, then 100
-/// moves to the declared targets and 100 inline moves: 400 statements, half MoveAbsJ.
-const ROUTINES: usize = STATEMENTS / 400;
-
-/// The program: one module of routines, as an OLP system streams a long job. (Routine data
-/// is forgotten at `ENDPROC`; the rewriter keeps module-level names for the whole stream,
-/// about 200 bytes each, so a stream of distinct module-level declarations grows by that.)
-fn program() -> Vec<u8> {
-    let mut text = String::with_capacity(STATEMENTS * 60);
-    text.push_str("MODULE Load\n");
-    for r in 0..ROUTINES {
-        text.push_str(&format!("  PROC part{r}()\n"));
-        let q = |k: usize, sign: f64| {
-            let d = sign * ((r * 100 + k) % 1000) as f64 * 1e-3;
-            common::PAPER_CONFIGS_DEG[(r + k) % 15].map(|v| v + d)
-        };
-        for k in 0..100 {
-            text.push_str(&format!(
-                "    CONST jointtarget t{k} := {};\n    CONST num n{k} := {k};\n",
-                jointtarget(&q(k, 1.0))
-            ));
-        }
-        for k in 0..100 {
-            text.push_str(&format!(
-                "    MoveAbsJ t{k}, v1000, z10, tool0;\n    MoveAbsJ {}, v1000, z10, tool0;\n",
-                jointtarget(&q(k, -1.0))
-            ));
-        }
-        text.push_str("  ENDPROC\n");
-    }
-    text.push_str("ENDMODULE\n");
-    text.into_bytes()
-}
 
 #[test]
 fn two_hundred_thousand_statements_arrive_whole_with_flat_daemon_memory() {
@@ -69,7 +34,7 @@ fn two_hundred_thousand_statements_arrive_whole_with_flat_daemon_memory() {
             audit.to_str().unwrap(),
         ],
     );
-    let input = program();
+    let input = load_program(STATEMENTS);
     let moves = STATEMENTS / 2;
 
     let mut s = Sender::connect(daemon.addr);

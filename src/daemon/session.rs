@@ -227,50 +227,22 @@ where
     drop((ctrl_r, ctrl_w));
     drop(up.ctx.control.take());
 
+    let after_line = up.lines_forwarded;
+    let lost = |reason: &str| End::ControllerLost {
+        after_line,
+        reason: reason.to_string(),
+    };
     let end = match (up_end, &down.end) {
+        (UpEnd::Failed(end), _) => end,
         (UpEnd::Finished, DownEnd::Closed { done: true }) => End::Completed,
-        (UpEnd::Finished, DownEnd::Closed { done: false }) => End::ControllerLost {
-            after_line: up.lines_forwarded,
-            reason: "the controller closed the connection without confirming the end (no DONE)"
-                .into(),
-        },
-        (UpEnd::Finished | UpEnd::ControllerLost, DownEnd::Stalled) => End::ControllerStalled {
-            after_line: up.lines_forwarded,
-        },
-        (
-            UpEnd::Finished | UpEnd::ControllerLost,
-            DownEnd::Closed { .. } | DownEnd::ClosedEarly,
-        ) => End::ControllerLost {
-            after_line: up.lines_forwarded,
-            reason: "the controller closed the connection before the end of the stream".into(),
-        },
-        (UpEnd::Finished | UpEnd::ControllerLost, DownEnd::Error(e)) => End::ControllerLost {
-            after_line: up.lines_forwarded,
-            reason: format!("the connection to the controller broke ({e})"),
-        },
-        (UpEnd::ControllerWrite(reason), _) => End::ControllerLost {
-            after_line: up.lines_forwarded,
-            reason: format!("writing to the controller failed ({reason})"),
-        },
-        (UpEnd::ControllerWriteStalled, _) => End::ControllerStalled {
-            after_line: up.lines_forwarded,
-        },
-        (UpEnd::Refused(e), _) => End::Refused {
-            line: e.line,
-            reason: format!("column {}: {}", e.column, e.kind),
-        },
-        (UpEnd::LineTooLong { line }, _) => End::LineTooLong { line },
-        (UpEnd::Audit { line, reason }, _) => End::Audit { line, reason },
-        (UpEnd::SenderLost(reason), _) => End::SenderLost {
-            after_line: up.lines_forwarded,
-            reason,
-        },
-        (UpEnd::SenderIdle, _) => End::SenderIdle {
-            after_line: up.lines_forwarded,
-        },
-        (UpEnd::Shutdown, _) => End::Shutdown {
-            after_line: up.lines_forwarded,
-        },
+        (UpEnd::Finished, DownEnd::Closed { done: false }) => {
+            lost("the controller closed the connection without confirming the end (no DONE)")
+        }
+        (_, DownEnd::Closed { .. } | DownEnd::ClosedEarly) => {
+            lost("the controller closed the connection before the end of the stream")
+        }
+        (_, DownEnd::Error(e)) => lost(&format!("the connection to the controller broke ({e})")),
+        (_, DownEnd::Stalled) => End::ControllerStalled { after_line },
     };
 
     // The last line, while still draining the sender: one that writes everything before
@@ -313,16 +285,12 @@ where
 /// Why the uplink stopped.
 #[derive(Debug)]
 enum UpEnd {
+    /// The sender half-closed and everything was forwarded.
     Finished,
-    Refused(RewriteError),
-    LineTooLong { line: u64 },
-    Audit { line: u64, reason: String },
-    SenderLost(String),
-    SenderIdle,
-    ControllerLost,
-    ControllerWrite(String),
-    ControllerWriteStalled,
-    Shutdown,
+    /// The downlink saw the controller go first: how it went decides the end.
+    ControllerGone,
+    /// The uplink itself ended the session.
+    Failed(End),
 }
 
 /// The sender-to-controller direction and its counters.
@@ -386,15 +354,15 @@ impl Uplink {
             self.buf.reserve(READ_CHUNK_BYTES);
             let read = tokio::select! {
                 biased;
-                _ = self.ctx.shutdown.cancelled() => return UpEnd::Shutdown,
-                _ = gone.cancelled() => return UpEnd::ControllerLost,
+                _ = self.ctx.shutdown.cancelled() => return self.failed(|after_line| End::Shutdown { after_line }),
+                _ = gone.cancelled() => return UpEnd::ControllerGone,
                 r = timeout(idle, reader.read_buf(&mut self.buf)) => r,
             };
             match read {
-                Err(_) => return UpEnd::SenderIdle,
+                Err(_) => return self.failed(|after_line| End::SenderIdle { after_line }),
                 Ok(Err(e)) => {
                     self.sender_open = false;
-                    return UpEnd::SenderLost(e.to_string());
+                    return self.sender_lost(&e);
                 }
                 Ok(Ok(0)) => {
                     self.sender_open = false;
@@ -407,6 +375,18 @@ impl Uplink {
                 Ok(Ok(_)) => {}
             }
         }
+    }
+
+    /// An end of the uplink's own, with the lines forwarded so far.
+    fn failed(&self, end: impl FnOnce(u64) -> End) -> UpEnd {
+        UpEnd::Failed(end(self.lines_forwarded))
+    }
+
+    fn sender_lost(&self, e: &std::io::Error) -> UpEnd {
+        self.failed(|after_line| End::SenderLost {
+            after_line,
+            reason: e.to_string(),
+        })
     }
 
     /// Feeds every complete line in the buffer (and at the end of the stream the rest, then
@@ -424,13 +404,13 @@ impl Uplink {
                 Ok(Some(line)) => line,
                 Ok(None) => break,
                 Err(LineCodecError::MaxLineLengthExceeded { .. }) => {
-                    stop = Some(UpEnd::LineTooLong {
+                    stop = Some(UpEnd::Failed(End::LineTooLong {
                         line: self.lines_received + 1,
-                    });
+                    }));
                     break;
                 }
                 Err(LineCodecError::Io(e)) => {
-                    stop = Some(UpEnd::SenderLost(e.to_string()));
+                    stop = Some(self.sender_lost(&e));
                     break;
                 }
             };
@@ -444,7 +424,7 @@ impl Uplink {
                 &mut self.out,
                 &mut self.events,
             ) {
-                stop = Some(UpEnd::Refused(r));
+                stop = Some(refused(&r));
                 break;
             }
         }
@@ -454,16 +434,16 @@ impl Uplink {
                 &mut self.out,
                 &mut self.events,
             ) {
-                stop = Some(UpEnd::Refused(r));
+                stop = Some(refused(&r));
             }
         }
         if let Err(e) = self.record() {
             // Nothing of this batch may reach the controller unrecorded.
             self.out.clear();
-            return Some(UpEnd::Audit {
+            return Some(UpEnd::Failed(End::Audit {
                 line: self.lines_forwarded + 1,
                 reason: e.to_string(),
-            });
+            }));
         }
         stop
     }
@@ -511,8 +491,11 @@ impl Uplink {
         }
         let limit = self.ctx.limits.controller_idle_timeout;
         match timeout(limit, writer.write_all(&self.out)).await {
-            Err(_) => Err(UpEnd::ControllerWriteStalled),
-            Ok(Err(e)) => Err(UpEnd::ControllerWrite(e.to_string())),
+            Err(_) => Err(self.failed(|after_line| End::ControllerStalled { after_line })),
+            Ok(Err(e)) => Err(self.failed(|after_line| End::ControllerLost {
+                after_line,
+                reason: format!("writing to the controller failed ({e})"),
+            })),
             Ok(Ok(())) => {
                 self.lines_forwarded += self.out.iter().filter(|b| **b == b'\n').count() as u64;
                 self.bytes_forwarded += self.out.len() as u64;
@@ -521,6 +504,14 @@ impl Uplink {
             }
         }
     }
+}
+
+/// A statement the rewriter refused.
+fn refused(e: &RewriteError) -> UpEnd {
+    UpEnd::Failed(End::Refused {
+        line: e.line,
+        reason: format!("column {}: {}", e.column, e.kind),
+    })
 }
 
 /// Reads and drops the sender's bytes until its end of stream, an error, or `stop`.

@@ -400,3 +400,40 @@ pub fn acks(text: &str) -> usize {
 pub fn sha256(bytes: &[u8]) -> String {
     abscomp::config::sha256_hex(bytes)
 }
+
+/// A program of `statements` statements (a multiple of 400), half of them MoveAbsJ: routines
+/// of 100 jointtarget and 100 num declarations, then 100 moves to the declared targets and
+/// 100 inline moves. One module of routines, as an OLP system streams a long job. (Routine data
+/// is forgotten at `ENDPROC`; the rewriter keeps module-level names for the whole stream,
+/// about 200 bytes each, so a stream of distinct module-level declarations grows by that.)
+pub fn load_program(statements: usize) -> Vec<u8> {
+    const CONFIGS: [[f64; 6]; 3] = [
+        [42.0, 11.0, 45.0, 0.0, 26.0, 12.0],
+        [-22.0, 42.0, -44.0, 7.0, 48.0, -10.0],
+        [16.0, 30.0, 11.0, 27.0, 8.0, 10.0],
+    ];
+    let mut text = String::with_capacity(statements * 60);
+    text.push_str("MODULE Load\n");
+    for r in 0..statements / 400 {
+        text.push_str(&format!("  PROC part{r}()\n"));
+        let q = |k: usize, sign: f64| {
+            let d = sign * ((r * 100 + k) % 1000) as f64 * 1e-3;
+            CONFIGS[(r + k) % 3].map(|v| v + d)
+        };
+        for k in 0..100 {
+            text.push_str(&format!(
+                "    CONST jointtarget t{k} := {};\n    CONST num n{k} := {k};\n",
+                jointtarget(&q(k, 1.0))
+            ));
+        }
+        for k in 0..100 {
+            text.push_str(&format!(
+                "    MoveAbsJ t{k}, v1000, z10, tool0;\n    MoveAbsJ {}, v1000, z10, tool0;\n",
+                jointtarget(&q(k, -1.0))
+            ));
+        }
+        text.push_str("  ENDPROC\n");
+    }
+    text.push_str("ENDMODULE\n");
+    text.into_bytes()
+}
