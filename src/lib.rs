@@ -12,6 +12,9 @@
 //! - [`rapid`]: the streaming RAPID scanner and byte-exact rewriter of `MoveAbsJ` targets
 //!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
+//! - [`lines`]: 1-based line numbers from byte offsets, for error messages.
+//! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
+//!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
 //! - [`daemon`]: `abscomp serve`, between the OLP sender and the controller
 //!   (`protocol/PROTOCOL.md`).
 //! - [`mock`]: `abscomp mock-controller`, the controller side of the protocol with a
@@ -24,7 +27,9 @@ pub mod compensate;
 pub mod config;
 pub mod daemon;
 pub mod demo;
+pub mod identify;
 pub mod kinematics;
+pub mod lines;
 pub mod mock;
 pub mod rapid;
 pub mod sim;

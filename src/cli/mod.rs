@@ -6,10 +6,14 @@ use std::process::ExitCode;
 
 mod compensate;
 mod fk;
+mod identify;
 pub mod io;
 mod logging;
 mod mock_controller;
+mod plan;
 mod serve;
+mod simulate;
+mod tool_offset;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -25,6 +29,14 @@ enum Command {
     Fk(fk::Args),
     /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
     Compensate(compensate::Args),
+    /// Identify the errors from measurements: writes a parameter file and prints a report.
+    Identify(identify::Args),
+    /// The tool offset from joint-5 rotations (paper, equation 16).
+    ToolOffset(tool_offset::Args),
+    /// Plan which poses to measure: joint CSV on stdout, observability on stderr.
+    Plan(plan::Args),
+    /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
+    Simulate(simulate::Args),
     /// The daemon: listen for an OLP sender, compensate every MoveAbsJ target on its way to
     /// the controller, pass the replies back (protocol/PROTOCOL.md).
     Serve(serve::Args),
@@ -38,6 +50,10 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::ToolOffset(a) => tool_offset::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Simulate(a) => simulate::run(a),
         Command::Serve(a) => serve::run(a),
         Command::MockController(a) => mock_controller::run(a),
     };
