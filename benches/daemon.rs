@@ -4,6 +4,9 @@
 //!   resident memory is sampled while it streams and printed.
 //! - `roundtrip`: one inline MoveAbsJ and its acknowledgement, straight and through the
 //!   daemon; the difference of the medians is the latency the daemon adds.
+//! - `rewrite_200k`, `rewrite_one`: the rewriter alone (no sockets) on the same program,
+//!   whole and line by line as the daemon feeds it, and on one MoveAbsJ: the share of the
+//!   daemon's time that is the rewriter's.
 //!
 //! Both use the real binaries (`abscomp serve`, `abscomp mock-controller`, bench profile)
 //! over 127.0.0.1. The mock keeps no ledger here, so that it is as fast as it can be and the
@@ -174,13 +177,16 @@ fn rewrite_200k(c: &mut Criterion) {
             rw.finish(&comp, &mut out, &mut events).unwrap();
         })
     });
+    g.finish();
+
     // The rewriter's share of one round trip: the same statement, fed to one rewriter.
+    let mut g = c.benchmark_group("rewrite_one");
     let statement =
         b"MoveAbsJ [[42,11,45,5,26,12],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n";
     let mut rw = StreamRewriter::new(RewriteOptions::default());
     let mut out = Vec::new();
     let mut events: Vec<Event> = Vec::new();
-    g.bench_function("one_moveabsj", |b| {
+    g.bench_function("moveabsj", |b| {
         b.iter(|| {
             rw.feed(statement, &comp, &mut out, &mut events).unwrap();
             out.clear();

@@ -9,10 +9,9 @@
 //! [`MAX_PENDING_REFUSALS`] at a time; beyond that a connection is simply closed.
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::io::AsyncWriteExt;
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio::time::timeout;
@@ -24,7 +23,7 @@ use super::allow::AllowList;
 use super::audit::AuditLog;
 use super::reload::ParamsCell;
 use super::reply::{err_line, Code};
-use super::session::{relay, SessionContext, CLOSE_LINGER};
+use super::session::{drain_until, relay, SessionContext, CLOSE_LINGER};
 use crate::compensate::Settings;
 use crate::config::daemon::DaemonConfig;
 use crate::config::ParamFileError;
@@ -107,11 +106,6 @@ impl Daemon {
     pub fn params(&self) -> Arc<ParamsCell> {
         self.params.clone()
     }
-
-    /// The configuration.
-    pub fn config(&self) -> &DaemonConfig {
-        &self.config
-    }
 }
 
 /// Serves senders on `listener` until `shutdown` is cancelled, then waits for the current
@@ -135,7 +129,7 @@ pub async fn run(
     let control = Arc::new(Semaphore::new(1));
     let refusals = Arc::new(Semaphore::new(MAX_PENDING_REFUSALS));
     let tracker = TaskTracker::new();
-    let next_id = AtomicU64::new(1);
+    let mut next_id = 1u64;
     let mut backoff = FIRST_ACCEPT_BACKOFF;
     loop {
         let accepted = tokio::select! {
@@ -158,7 +152,8 @@ pub async fn run(
                 continue;
             }
         };
-        let id = next_id.fetch_add(1, Ordering::Relaxed);
+        let id = next_id;
+        next_id += 1;
         let span = tracing::info_span!("session", id, peer = %peer);
         if !daemon.allow.allows(peer.ip()) {
             span.in_scope(|| tracing::warn!("refused: peer not in the allow list"));
@@ -195,7 +190,7 @@ pub async fn run(
     Ok(())
 }
 
-/// Answers a refused connection with its one line, without reading anything from it.
+/// Answers a refused connection with its one line; nothing it sends is forwarded.
 fn refuse(
     tracker: &TaskTracker,
     refusals: &Arc<Semaphore>,
@@ -221,14 +216,10 @@ async fn send_last_line(mut stream: TcpStream, line: &str) {
     let _ = stream.set_nodelay(true);
     let _ = timeout(CLOSE_LINGER, stream.write_all(line.as_bytes())).await;
     let _ = stream.shutdown().await;
-    let _ = timeout(CLOSE_LINGER, async {
-        let mut scratch = [0u8; 4096];
-        while let Ok(n) = stream.read(&mut scratch).await {
-            if n == 0 {
-                break;
-            }
-        }
-    })
+    let _ = timeout(
+        CLOSE_LINGER,
+        drain_until(&mut stream, &CancellationToken::new()),
+    )
     .await;
 }
 

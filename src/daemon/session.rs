@@ -516,7 +516,10 @@ fn refused(e: &RewriteError) -> UpEnd {
 
 /// Reads and drops the sender's bytes until its end of stream, an error, or `stop`.
 /// Returns whether the sender may still send.
-async fn drain_until<R: AsyncRead + Unpin>(reader: &mut R, stop: &CancellationToken) -> bool {
+pub(crate) async fn drain_until<R: AsyncRead + Unpin>(
+    reader: &mut R,
+    stop: &CancellationToken,
+) -> bool {
     let mut scratch = vec![0u8; READ_CHUNK_BYTES];
     loop {
         tokio::select! {
