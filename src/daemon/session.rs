@@ -591,6 +591,7 @@ impl LastLine {
 
 /// What the downlink did.
 struct DownReport {
+    /// How the controller's side ended.
     end: DownEnd,
     /// Bytes relayed from the controller.
     reply_bytes: u64,

@@ -105,11 +105,15 @@ pub async fn run(
     Ok(())
 }
 
-/// What one connection did.
+/// What one connection did, for its `connection closed` log line.
 struct Served {
+    /// Moves executed.
     moves: u64,
+    /// Bytes received.
     bytes: u64,
+    /// SHA-256 of the bytes received, hex.
     sha256: String,
+    /// Whether `--fail-after` dropped it.
     dropped: bool,
 }
 
