@@ -8,8 +8,11 @@ mod compensate;
 mod fk;
 mod identify;
 pub mod io;
+mod logging;
+mod mock_controller;
 mod plan;
 mod rewrite;
+mod serve;
 mod simulate;
 mod tool_offset;
 
@@ -37,6 +40,11 @@ enum Command {
     Plan(plan::Args),
     /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
     Simulate(simulate::Args),
+    /// The daemon: listen for an OLP sender, compensate every MoveAbsJ target on its way to
+    /// the controller, pass the replies back (protocol/PROTOCOL.md).
+    Serve(serve::Args),
+    /// The controller side of the protocol with a simulated robot and a ledger, for tests.
+    MockController(mock_controller::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -50,6 +58,8 @@ pub fn main() -> ExitCode {
         Command::ToolOffset(a) => tool_offset::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Serve(a) => serve::run(a),
+        Command::MockController(a) => mock_controller::run(a),
     };
     match result {
         Ok(code) => code,
