@@ -12,6 +12,8 @@
 //! - [`rapid`]: the streaming RAPID scanner and byte-exact rewriter of `MoveAbsJ` targets
 //!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
+//! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
+//!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
 //! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
@@ -19,6 +21,7 @@
 pub mod compensate;
 pub mod config;
 pub mod demo;
+pub mod identify;
 pub mod kinematics;
 pub mod rapid;
 pub mod sim;
