@@ -14,14 +14,20 @@
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
 //! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
 //!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
+//! - [`daemon`]: `abscomp serve`, between the OLP sender and the controller
+//!   (`protocol/PROTOCOL.md`).
+//! - [`mock`]: `abscomp mock-controller`, the controller side of the protocol with a
+//!   simulated robot and a ledger of what it executed.
 //!
 //! Units are in every name: `_mm`, `_deg`, `_rad`. Joint angles are radians inside
 //! [`kinematics`] and degrees (as RAPID writes them) everywhere a user sees them.
 
 pub mod compensate;
 pub mod config;
+pub mod daemon;
 pub mod demo;
 pub mod identify;
 pub mod kinematics;
+pub mod mock;
 pub mod rapid;
 pub mod sim;
