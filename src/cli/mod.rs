@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod compensate;
+mod demo;
 mod fk;
 pub mod io;
 mod logging;
@@ -30,6 +31,9 @@ enum Command {
     Serve(serve::Args),
     /// The controller side of the protocol with a simulated robot and a ledger, for tests.
     MockController(mock_controller::Args),
+    /// The whole calibrated cell on this machine: mock robot, tracker, identification,
+    /// daemon; prints a before/after table like the paper's Table VIII.
+    Demo(demo::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -40,6 +44,7 @@ pub fn main() -> ExitCode {
         Command::Compensate(a) => compensate::run(a),
         Command::Serve(a) => serve::run(a),
         Command::MockController(a) => mock_controller::run(a),
+        Command::Demo(a) => demo::run_cli(a),
     };
     match result {
         Ok(code) => code,

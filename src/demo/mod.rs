@@ -2,6 +2,11 @@
 //!
 //! - [`program`]: the built-in sample OLP program (Table VII configurations and a path).
 //! - [`table`]: before/after statistics in the form of the paper's Table VIII.
+//! - [`run`]: the whole cell in one process: mock robot, tracker, planning,
+//!   identification, the program straight and through the daemon, the report.
 
 pub mod program;
+pub mod run;
 pub mod table;
+
+pub use run::{run, DemoError, DemoOptions, DemoReport};

@@ -75,7 +75,6 @@ pub fn sample_program(path_moves: usize, seed: u64) -> SampleProgram {
          \x20 ! Table VII, then a path of {} points. Joint values in degrees.\n\
          {decls}\n\
          \x20 PROC main()\n\
-         \x20   ConfJ \\Off;\n\
          {body}\
          \x20 ENDPROC\n\
          ENDMODULE\n",

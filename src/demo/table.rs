@@ -1,36 +1,6 @@
 //! Before/after error statistics in the form of the paper's Table VIII.
 
-/// Mean, maximum and RMS of a set of position errors, mm.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct ErrorStats {
-    /// Number of errors.
-    pub n: usize,
-    /// Mean error, mm.
-    pub mean_mm: f64,
-    /// Largest error, mm.
-    pub max_mm: f64,
-    /// Root mean square, mm.
-    pub rms_mm: f64,
-}
-
-impl ErrorStats {
-    /// Statistics of `errors_mm` (mm); all zero for an empty slice.
-    pub fn of(errors_mm: &[f64]) -> ErrorStats {
-        if errors_mm.is_empty() {
-            return ErrorStats::default();
-        }
-        let n = errors_mm.len();
-        let mean_mm = errors_mm.iter().sum::<f64>() / n as f64;
-        let max_mm = errors_mm.iter().fold(0.0f64, |m, e| m.max(*e));
-        let rms_mm = (errors_mm.iter().map(|e| e * e).sum::<f64>() / n as f64).sqrt();
-        ErrorStats {
-            n,
-            mean_mm,
-            max_mm,
-            rms_mm,
-        }
-    }
-}
+use crate::identify::ErrorStats;
 
 /// The improvement from `before` to `after`, percent of `before`.
 pub fn improvement_pct(before: f64, after: f64) -> f64 {
@@ -98,16 +68,6 @@ pub fn table_viii(rows: &[(&str, ErrorStats, ErrorStats)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn stats_of_a_known_set() {
-        let s = ErrorStats::of(&[3.0, 4.0]);
-        assert_eq!(s.n, 2);
-        assert_eq!(s.mean_mm, 3.5);
-        assert_eq!(s.max_mm, 4.0);
-        assert!((s.rms_mm - 12.5f64.sqrt()).abs() < 1e-12);
-        assert_eq!(ErrorStats::of(&[]), ErrorStats::default());
-    }
 
     #[test]
     fn improvement_is_relative_to_before() {

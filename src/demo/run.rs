@@ -1,0 +1,512 @@
+//! The demo run: a mock robot with "true" errors, the simulated tracker, planning,
+//! identification, then the same OLP program streamed straight to the robot and through the
+//! daemon, judged by where the robot really went.
+//!
+//! Everything runs in this process on 127.0.0.1 with ports the OS picks: four mock
+//! controllers (the same robot: one for the tool-offset rotation, one for the calibration
+//! poses, one for each run of the program) and one daemon.
+
+use std::io::IsTerminal;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
+use tokio_util::sync::CancellationToken;
+
+use crate::config::daemon::RawDaemonConfig;
+use crate::config::ParamFile;
+use crate::demo::program::{sample_program, SampleProgram};
+use crate::demo::table::{improvement_pct, table_viii};
+use crate::identify::output::{write_atomic, write_param_file};
+use crate::identify::plan::{plan_poses, PlanSettings};
+use crate::identify::{identify, report, ErrorStats, IdentifyOptions, MeasurementSet, Provenance};
+use crate::kinematics::{deg_to_rad, ErrorParams, Kinematics, RobotModel};
+use crate::mock::MockConfig;
+use crate::sim::Rng;
+
+/// The SMR offset of the demo's "real" robot, mm in {6}: the paper's (0, 0, 17.8109).
+pub const DEMO_TOOL_MM: [f64; 3] = [0.0, 0.0, 17.8109];
+/// "After" must stay below this mean error (mm) for the demo to pass.
+pub const PASS_AFTER_MEAN_MM: f64 = 0.02;
+/// "Before" must exceed this mean error (mm): otherwise there was nothing to compensate.
+pub const PASS_BEFORE_MEAN_MM: f64 = 0.2;
+/// Joint-5 angles of the tool-offset rotation, degrees (the other joints at 0).
+const TOOL_ROTATION_Q5_DEG: [f64; 6] = [-60.0, -30.0, 0.0, 30.0, 60.0, 90.0];
+/// Longest the demo waits for one program run, seconds.
+const RUN_TIMEOUT_S: u64 = 120;
+
+/// What the demo does.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// `None`: the robot's true errors are the paper's Table II set; `Some(k)`: a random
+    /// plausible set from seed `k` (which also seeds planning and noise).
+    pub seed: Option<u64>,
+    /// Calibration poses to plan and measure.
+    pub poses: usize,
+    /// Tracker noise per axis (1σ), mm.
+    pub noise_mm: f64,
+    /// Points of the generated path in the sample program.
+    pub path_moves: usize,
+    /// Where the files go.
+    pub out_dir: PathBuf,
+    /// Show progress on stderr.
+    pub progress: bool,
+}
+
+impl Default for DemoOptions {
+    fn default() -> DemoOptions {
+        DemoOptions {
+            seed: None,
+            poses: 30,
+            noise_mm: 0.01,
+            path_moves: 300,
+            out_dir: PathBuf::from("abscomp-demo"),
+            progress: std::io::stderr().is_terminal(),
+        }
+    }
+}
+
+/// What the demo found.
+#[derive(Clone, Debug)]
+pub struct DemoReport {
+    /// Everything printed for the user: summary and the Table VIII comparison.
+    pub text: String,
+    /// Errors of every move straight to the robot, mm.
+    pub before: ErrorStats,
+    /// Errors of every move through the daemon, mm.
+    pub after: ErrorStats,
+    /// Moves executed per run.
+    pub moves: usize,
+    /// The files written, all inside the output folder.
+    pub files: Vec<PathBuf>,
+    /// Whether `after` and `before` clear [`PASS_AFTER_MEAN_MM`] and [`PASS_BEFORE_MEAN_MM`].
+    pub passed: bool,
+}
+
+/// Why the demo could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// A file or socket operation failed.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A step of the workflow failed.
+    #[error("{step}: {message}")]
+    Step {
+        /// Which step.
+        step: &'static str,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> DemoError {
+    let what = what.into();
+    move |source| DemoError::Io { what, source }
+}
+
+fn step(step: &'static str) -> impl FnOnce(String) -> DemoError {
+    move |message| DemoError::Step { step, message }
+}
+
+/// A random plausible error set: lengths within ±0.1 mm, angles within ±6e-4 rad.
+pub fn random_errors(seed: u64) -> ErrorParams {
+    let mut rng = Rng::new(seed);
+    let mut e = ErrorParams::zero();
+    for k in 0..7 {
+        e.da_mm[k] = rng.range(-0.1, 0.1);
+        e.dd_mm[k] = rng.range(-0.1, 0.1);
+        e.dalpha_rad[k] = rng.range(-6e-4, 6e-4);
+        e.dtheta_rad[k] = rng.range(-6e-4, 6e-4);
+    }
+    e.dbeta_rad = rng.range(-6e-4, 6e-4);
+    e
+}
+
+struct Progress {
+    on: bool,
+}
+
+impl Progress {
+    fn step(&self, n: usize, text: &str) {
+        if self.on {
+            eprintln!("[{n}/6] {text}");
+        }
+    }
+}
+
+/// A mock controller on 127.0.0.1 recording to `record`.
+async fn start_mock(
+    truth: &ParamFile,
+    robot: &RobotModel,
+    noise_mm: f64,
+    seed: u64,
+    record: &Path,
+    shutdown: &CancellationToken,
+) -> Result<SocketAddr, DemoError> {
+    let listener = TcpListener::bind("127.0.0.1:0")
+        .await
+        .map_err(io("binding a mock controller"))?;
+    let addr = listener
+        .local_addr()
+        .map_err(io("reading the mock's address"))?;
+    let config = MockConfig {
+        truth: truth.clone(),
+        robot: robot.clone(),
+        noise_mm,
+        seed,
+        fail_after: None,
+        ack_delay: Duration::ZERO,
+        record: Some(record.to_path_buf()),
+        capture: None,
+    };
+    let token = shutdown.clone();
+    tokio::spawn(async move {
+        if let Err(e) = crate::mock::run(listener, config, token).await {
+            tracing::error!("mock controller stopped: {e}");
+        }
+    });
+    Ok(addr)
+}
+
+/// Sends `program`, half-closes, and reads every reply until the far side closes. Fails
+/// unless the last reply is `DONE <moves>`.
+async fn stream(
+    addr: SocketAddr,
+    program: &[u8],
+    moves: usize,
+    what: &str,
+) -> Result<String, DemoError> {
+    let work = async {
+        let mut s = TcpStream::connect(addr)
+            .await
+            .map_err(io(format!("connecting to {what}")))?;
+        let (mut rd, mut wr) = s.split();
+        let send = async {
+            wr.write_all(program).await?;
+            wr.shutdown().await
+        };
+        let mut replies = Vec::new();
+        let (sent, read) = tokio::join!(send, rd.read_to_end(&mut replies));
+        sent.map_err(io(format!("sending the program to {what}")))?;
+        read.map_err(io(format!("reading the replies of {what}")))?;
+        Ok::<String, DemoError>(String::from_utf8_lossy(&replies).into_owned())
+    };
+    let replies = tokio::time::timeout(Duration::from_secs(RUN_TIMEOUT_S), work)
+        .await
+        .map_err(|_| DemoError::Step {
+            step: "streaming",
+            message: format!("{what} did not finish within {RUN_TIMEOUT_S} s"),
+        })??;
+    let last = replies.lines().last().unwrap_or("");
+    if last != format!("DONE {moves}") {
+        let problems: Vec<&str> = replies
+            .lines()
+            .filter(|l| !l.starts_with("ACK "))
+            .take(5)
+            .collect();
+        return Err(DemoError::Step {
+            step: "streaming",
+            message: format!("{what}: expected `DONE {moves}` last, got {problems:?}"),
+        });
+    }
+    Ok(replies)
+}
+
+/// A RAPID module of plain inline `MoveAbsJ` statements.
+fn moves_module(name: &str, poses_deg: &[[f64; 6]]) -> String {
+    let mut s = format!("MODULE {name}\n  PROC main()\n");
+    for q in poses_deg {
+        s += &format!(
+            "    MoveAbsJ [[{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}],[9E9,9E9,9E9,9E9,9E9,9E9]], v200, fine, tool0;\n",
+            q[0], q[1], q[2], q[3], q[4], q[5]
+        );
+    }
+    s + "  ENDPROC\nENDMODULE\n"
+}
+
+/// Reads a mock's ledger as point measurements.
+fn read_ledger(path: &Path, robot: &RobotModel) -> Result<MeasurementSet, DemoError> {
+    let bytes = std::fs::read(path).map_err(io(format!("reading {}", path.display())))?;
+    MeasurementSet::parse(&bytes, robot).map_err(|e| DemoError::Step {
+        step: "reading the robot's records",
+        message: e.to_string(),
+    })
+}
+
+/// Runs the whole demo.
+pub async fn run(opts: &DemoOptions) -> Result<DemoReport, DemoError> {
+    let progress = Progress { on: opts.progress };
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out).map_err(io(format!("creating {}", out.display())))?;
+    let robot = RobotModel::irb120();
+    let seed = opts.seed.unwrap_or(1);
+    let shutdown = CancellationToken::new();
+    let _stop_all = shutdown.clone().drop_guard();
+    let mut text = String::new();
+    let mut files = Vec::new();
+
+    // 1. The "real" robot.
+    let (errors, label) = match opts.seed {
+        None => (
+            ErrorParams::paper_table_ii(),
+            "the paper's Table II set".to_string(),
+        ),
+        Some(k) => (
+            random_errors(k),
+            format!("a random plausible set (seed {k})"),
+        ),
+    };
+    let mut truth = ParamFile::from_parts(errors, DEMO_TOOL_MM);
+    truth.robot_model = Some(robot.name.clone());
+    let truth_path = out.join("truth.toml");
+    write_param_file(&truth_path, &truth).map_err(|e| step("writing the truth")(e.to_string()))?;
+    files.push(truth_path);
+    progress.step(1, &format!("mock robot with {label}"));
+    text += &format!(
+        "Robot: a mock IRB 120 whose true errors are {label}; SMR at {DEMO_TOOL_MM:?} mm.\n"
+    );
+
+    // 2. Tool offset, planning and measurement with the simulated tracker.
+    progress.step(
+        2,
+        &format!(
+            "planning and measuring {} poses (σ = {} mm)",
+            opts.poses, opts.noise_mm
+        ),
+    );
+    let tool_rec = out.join("tool-offset.csv");
+    let tool_mock = start_mock(
+        &truth,
+        &robot,
+        opts.noise_mm,
+        seed ^ 0x700,
+        &tool_rec,
+        &shutdown,
+    )
+    .await?;
+    let rotation: Vec<[f64; 6]> = TOOL_ROTATION_Q5_DEG
+        .iter()
+        .map(|q5| [0.0, 0.0, 0.0, 0.0, *q5, 0.0])
+        .collect();
+    stream(
+        tool_mock,
+        moves_module("ToolOffset", &rotation).as_bytes(),
+        rotation.len(),
+        "the tool-offset rotation",
+    )
+    .await?;
+    let tool_set = read_ledger(&tool_rec, &robot)?;
+    let tool = crate::identify::tool_offset::tool_offset(&robot, &tool_set, [0.0, 0.0])
+        .map_err(|e| step("tool offset")(e.to_string()))?;
+    files.push(tool_rec);
+    text += &format!(
+        "Tool offset (equation 16, {} points on the joint-5 circle): ({:.4}, {:.4}, {:.4}) mm\n",
+        tool.points, tool.tool_mm[0], tool.tool_mm[1], tool.tool_mm[2]
+    );
+
+    let plan = plan_poses(&robot, &PlanSettings::new(opts.poses, seed, tool.tool_mm))
+        .map_err(|e| step("planning")(e.to_string()))?;
+    text += &format!(
+        "Planned {} poses: {} = {:.4e} (random poses: {:.4e})\n",
+        plan.poses_deg.len(),
+        plan.index,
+        plan.value,
+        plan.random_value
+    );
+    let meas_rec = out.join("measurements.csv");
+    let meas_mock = start_mock(
+        &truth,
+        &robot,
+        opts.noise_mm,
+        seed ^ 0x3EA5,
+        &meas_rec,
+        &shutdown,
+    )
+    .await?;
+    stream(
+        meas_mock,
+        moves_module("Calibration", &plan.poses_deg).as_bytes(),
+        plan.poses_deg.len(),
+        "the calibration poses",
+    )
+    .await?;
+    let set = read_ledger(&meas_rec, &robot)?;
+    files.push(meas_rec.clone());
+
+    // 3. Identification.
+    progress.step(3, "identifying the 29 parameters");
+    let identified = identify(&robot, &set, &IdentifyOptions::with_tool(tool.tool_mm))
+        .map_err(|e| step("identification")(e.to_string()))?;
+    let provenance = Provenance {
+        input_file: Some(meas_rec.display().to_string()),
+        ..Provenance::default()
+    };
+    let params = identified.param_file(&robot, &provenance);
+    let params_path = out.join("params.toml");
+    write_param_file(&params_path, &params)
+        .map_err(|e| step("writing the parameter file")(e.to_string()))?;
+    files.push(params_path.clone());
+    let a = &identified.analysis;
+    text += &format!(
+        "Identified: rank {} of {}, condition number {:.3e}, residual RMS {:.4} mm\n  not identifiable from points (solved by minimum norm): {}\n",
+        a.rank,
+        identified.names.len(),
+        a.condition_number,
+        identified.residual_rms_mm,
+        identified.unidentifiable().join(", ")
+    );
+
+    // 4. The OLP program, straight to the robot and through the daemon.
+    progress.step(
+        4,
+        "streaming the sample program straight to the robot and through abscomp serve",
+    );
+    let program = sample_program(opts.path_moves, seed);
+    let program_path = out.join("program.mod");
+    write_atomic(&program_path, program.text.as_bytes())
+        .map_err(|e| step("writing the program")(e.to_string()))?;
+    files.push(program_path);
+    let n_moves = program.moves_deg.len();
+
+    let direct_rec = out.join("moves-direct.csv");
+    let direct = start_mock(&truth, &robot, 0.0, seed, &direct_rec, &shutdown).await?;
+    stream(
+        direct,
+        program.text.as_bytes(),
+        n_moves,
+        "the robot (straight)",
+    )
+    .await?;
+
+    let cell_rec = out.join("moves-compensated.csv");
+    let cell = start_mock(&truth, &robot, 0.0, seed, &cell_rec, &shutdown).await?;
+    let audit_path = out.join("audit.jsonl");
+    let _ = std::fs::remove_file(&audit_path);
+    let raw = RawDaemonConfig {
+        listen: Some("127.0.0.1:0".into()),
+        controller: Some(cell.to_string()),
+        params: Some(params_path.clone()),
+        audit_log: Some(audit_path.clone()),
+        ..RawDaemonConfig::default()
+    };
+    let config = raw
+        .validate()
+        .map_err(|e| step("daemon configuration")(e.to_string()))?;
+    let daemon = crate::daemon::Daemon::new(config)
+        .map_err(|e| step("starting the daemon")(e.to_string()))?;
+    let listener = TcpListener::bind("127.0.0.1:0")
+        .await
+        .map_err(io("binding the daemon"))?;
+    let daemon_addr = listener
+        .local_addr()
+        .map_err(io("reading the daemon's address"))?;
+    let token = shutdown.clone();
+    let daemon_task =
+        tokio::spawn(async move { crate::daemon::run(listener, daemon, token).await });
+    stream(
+        daemon_addr,
+        program.text.as_bytes(),
+        n_moves,
+        "the robot through abscomp serve",
+    )
+    .await?;
+    files.push(direct_rec.clone());
+    files.push(cell_rec.clone());
+    files.push(audit_path);
+
+    // 5. Where the robot really went.
+    progress.step(
+        5,
+        "comparing where the robot went with where the program said",
+    );
+    let judge = Kinematics::nominal(&robot, params.tool_mm);
+    let errors_of = |path: &Path| -> Result<Vec<f64>, DemoError> {
+        let rec = read_ledger(path, &robot)?;
+        if rec.len() != n_moves {
+            return Err(DemoError::Step {
+                step: "comparing",
+                message: format!(
+                    "{} holds {} moves, the program has {n_moves}",
+                    path.display(),
+                    rec.len()
+                ),
+            });
+        }
+        Ok(rec
+            .rows
+            .iter()
+            .zip(&program.moves_deg)
+            .map(|(m, q)| {
+                let want = judge.point(&deg_to_rad(q));
+                let crate::identify::Observed::Point(p) = m.observed else {
+                    return f64::NAN;
+                };
+                ((p[0] - want.x).powi(2) + (p[1] - want.y).powi(2) + (p[2] - want.z).powi(2)).sqrt()
+            })
+            .collect())
+    };
+    let before_mm = errors_of(&direct_rec)?;
+    let after_mm = errors_of(&cell_rec)?;
+    let before = ErrorStats::of(&before_mm);
+    let after = ErrorStats::of(&after_mm);
+    let paper_b = ErrorStats::of(&before_mm[..15]);
+    let paper_a = ErrorStats::of(&after_mm[..15]);
+    text += &format!(
+        "\nEvery move of the program ({n_moves}: the 15 configurations of Table VII, then the path), measured\n\
+         without noise as the true robot placed the SMR, against the nominal point the program commanded:\n\n"
+    );
+    text += &table_viii(&[
+        ("abscomp, all moves", before, after),
+        ("abscomp, Table VII 15", paper_b, paper_a),
+    ]);
+    let passed = after.mean_mm < PASS_AFTER_MEAN_MM && before.mean_mm > PASS_BEFORE_MEAN_MM;
+    text += &format!(
+        "\nMean error {:.4} mm -> {:.4} mm ({:.2} % better). {}\n",
+        before.mean_mm,
+        after.mean_mm,
+        improvement_pct(before.mean_mm, after.mean_mm),
+        if passed {
+            "PASS".to_string()
+        } else {
+            format!("FAIL: the demo expects after < {PASS_AFTER_MEAN_MM} mm and before > {PASS_BEFORE_MEAN_MM} mm")
+        }
+    );
+
+    // 6. The plot.
+    progress.step(6, &format!("writing the files to {}", out.display()));
+    let plot = out.join("errors.svg");
+    let svg = report::svg(
+        "abscomp demo: error per move, straight (before) and through abscomp (after)",
+        &before_mm,
+        &after_mm,
+    );
+    write_atomic(&plot, svg.as_bytes()).map_err(|e| step("writing the plot")(e.to_string()))?;
+    files.push(plot);
+    text += "\nFiles:\n";
+    for f in &files {
+        text += &format!("  {}\n", f.display());
+    }
+
+    shutdown.cancel();
+    let _ = daemon_task.await;
+    Ok(DemoReport {
+        text,
+        before,
+        after,
+        moves: n_moves,
+        files,
+        passed,
+    })
+}
+
+/// The program the demo streams, for tests and the README.
+pub fn demo_program(opts: &DemoOptions) -> SampleProgram {
+    sample_program(opts.path_moves, opts.seed.unwrap_or(1))
+}

@@ -1,0 +1,129 @@
+//! `abscomp demo` end to end: the improvement it reports, and every file it writes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use abscomp::config::ParamFile;
+
+fn number_after(text: &str, key: &str) -> f64 {
+    let rest = &text[text
+        .find(key)
+        .unwrap_or_else(|| panic!("no `{key}` in:\n{text}"))
+        + key.len()..];
+    rest.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn demo_compensates_and_writes_every_file_it_claims() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_abscomp"))
+        .args([
+            "demo",
+            "--seed",
+            "3",
+            "--poses",
+            "20",
+            "--path-moves",
+            "60",
+            "--out",
+        ])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // "Mean error B mm -> A mm": before above 0.2 mm, after below 0.02 mm.
+    let before = number_after(&text, "Mean error ");
+    let after = number_after(&text, "mm -> ");
+    assert!(before > 0.2, "before {before}");
+    assert!(after < 0.02, "after {after}");
+    assert!(
+        text.contains("paper, first set") && text.contains("79.89"),
+        "{text}"
+    );
+    assert!(
+        text.contains("rank") && text.contains("a_{-1}+a_0"),
+        "{text}"
+    );
+
+    let files: Vec<PathBuf> = text
+        .lines()
+        .skip_while(|l| *l != "Files:")
+        .skip(1)
+        .map(|l| PathBuf::from(l.trim()))
+        .collect();
+    assert!(files.len() >= 8, "{files:?}");
+    let mut seen = std::collections::BTreeSet::new();
+    for f in &files {
+        assert!(f.starts_with(&out_dir), "{} is outside --out", f.display());
+        let bytes = std::fs::read(f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        let ext = f.extension().and_then(|e| e.to_str()).unwrap_or("");
+        seen.insert(ext.to_string());
+        match ext {
+            "toml" => {
+                ParamFile::load(f).unwrap_or_else(|e| panic!("{e}"));
+            }
+            "csv" => {
+                let mut rdr = csv::Reader::from_reader(bytes.as_slice());
+                let header = rdr.headers().unwrap().clone();
+                assert!(
+                    header.iter().any(|h| h == "q1") && header.iter().any(|h| h == "x"),
+                    "{header:?}"
+                );
+                let rows = rdr.records().filter(|r| r.is_ok()).count();
+                assert_eq!(rows, rdr.position().line() as usize - 1, "every row parses");
+                assert!(rows > 0, "{} has no rows", f.display());
+            }
+            "jsonl" => {
+                let mut n = 0;
+                for l in std::str::from_utf8(&bytes).unwrap().lines() {
+                    let v: serde_json::Value = serde_json::from_str(l).unwrap();
+                    assert!(v.get("line").is_some(), "{l}");
+                    n += 1;
+                }
+                // 8 + 15 named declarations and 7 + 45 inline targets were rewritten.
+                assert_eq!(n, 75, "audit records");
+            }
+            "svg" => {
+                let s = String::from_utf8(bytes).unwrap();
+                assert!(
+                    s.starts_with("<svg") || s.starts_with("<?xml"),
+                    "{}",
+                    &s[..40.min(s.len())]
+                );
+                assert!(s.trim_end().ends_with("</svg>"));
+            }
+            "mod" => {
+                let moves = String::from_utf8(bytes)
+                    .unwrap()
+                    .matches("MoveAbsJ ")
+                    .count();
+                assert_eq!(moves, 75);
+            }
+            other => panic!("unexpected file kind {other}"),
+        }
+    }
+    for ext in ["toml", "csv", "jsonl", "svg", "mod"] {
+        assert!(seen.contains(ext), "no .{ext} file written");
+    }
+    let direct = std::fs::read_to_string(out_dir.join("moves-direct.csv")).unwrap();
+    assert_eq!(direct.lines().count(), 1 + 75, "one ledger row per move");
+}
+
+#[test]
+fn demo_refuses_nonsense_options() {
+    let out = Command::new(env!("CARGO_BIN_EXE_abscomp"))
+        .args(["demo", "--noise-mm=-1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--noise-mm"));
+}
