@@ -78,8 +78,13 @@ fn demo_compensates_and_writes_every_file_it_claims() {
                     header.iter().any(|h| h == "q1") && header.iter().any(|h| h == "x"),
                     "{header:?}"
                 );
-                let rows = rdr.records().filter(|r| r.is_ok()).count();
-                assert_eq!(rows, rdr.position().line() as usize - 1, "every row parses");
+                let records: Vec<_> = rdr.records().collect();
+                assert!(
+                    records.iter().all(|r| r.is_ok()),
+                    "{}: a row does not parse",
+                    f.display()
+                );
+                let rows = records.len();
                 assert!(rows > 0, "{} has no rows", f.display());
             }
             "jsonl" => {
