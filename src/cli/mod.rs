@@ -7,10 +7,14 @@ use std::process::ExitCode;
 mod compensate;
 mod demo;
 mod fk;
+mod identify;
 pub mod io;
 mod logging;
 mod mock_controller;
+mod plan;
 mod serve;
+mod simulate;
+mod tool_offset;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -34,6 +38,14 @@ enum Command {
     /// The whole calibrated cell on this machine: mock robot, tracker, identification,
     /// daemon; prints a before/after table like the paper's Table VIII.
     Demo(demo::Args),
+    /// Identify the errors from measurements: writes a parameter file and prints a report.
+    Identify(identify::Args),
+    /// The tool offset from joint-5 rotations (paper, equation 16).
+    ToolOffset(tool_offset::Args),
+    /// Plan which poses to measure: joint CSV on stdout, observability on stderr.
+    Plan(plan::Args),
+    /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
+    Simulate(simulate::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -45,6 +57,10 @@ pub fn main() -> ExitCode {
         Command::Serve(a) => serve::run(a),
         Command::MockController(a) => mock_controller::run(a),
         Command::Demo(a) => demo::run_cli(a),
+        Command::Identify(a) => identify::run(a),
+        Command::ToolOffset(a) => tool_offset::run(a),
+        Command::Plan(a) => plan::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(code) => code,

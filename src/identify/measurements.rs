@@ -9,6 +9,7 @@
 //! the controller's displayed position, which is not a measurement and is never read).
 //! Every bad row is collected with its 1-based line number, so one error lists them all.
 
+use crate::lines::LineIndex;
 use std::fmt;
 
 use crate::kinematics::RobotModel;
@@ -195,13 +196,14 @@ impl MeasurementSet {
                 })
             }
         };
+        let lines = LineIndex::new(bytes);
         let mut rows = Vec::new();
         let mut bad = Vec::new();
         for rec in rdr.records() {
             let rec = match rec {
                 Ok(r) => r,
                 Err(e) => {
-                    let line = e.position().map(|p| p.line()).unwrap_or(0);
+                    let line = e.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
                     bad.push(BadRow {
                         line,
                         message: format!("unreadable CSV row: {e}"),
@@ -209,7 +211,7 @@ impl MeasurementSet {
                     continue;
                 }
             };
-            let line = rec.position().map(|p| p.line()).unwrap_or(0);
+            let line = rec.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
             match parse_row(&rec, &q_cols, &value_cols, kind, robot) {
                 Ok((q_deg, observed)) => rows.push(Measurement {
                     line,
@@ -353,6 +355,20 @@ mod tests {
         assert!(text.contains("line 4: x = `NaN` is not finite"), "{text}");
         assert!(text.contains("line 5: q3 = 95° is outside"), "{text}");
         assert!(text.contains("line 6: z is missing"), "{text}");
+    }
+
+    #[test]
+    fn line_numbers_are_right_with_windows_and_mixed_line_ends() {
+        let e =
+            parse(b"q1,q2,q3,q4,q5,q6,L\n0,0,0,0,30,0,5\r\n0,0,0,0,30,0,6\r\n0,0,0,0,30,0,x\r\n")
+                .unwrap_err();
+        let MeasurementError::BadRows { rows } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!(rows[0].line, 4, "{e}");
+        let s = parse(b"q1,q2,q3,q4,q5,q6,L\r\n0,0,0,0,30,0,5\r\n0,0,0,0,30,0,6\r\n").unwrap();
+        let lines: Vec<u64> = s.rows.iter().map(|r| r.line).collect();
+        assert_eq!(lines, [2, 3]);
     }
 
     #[test]

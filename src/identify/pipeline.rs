@@ -22,14 +22,14 @@ use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::error::IdentifyError;
 use super::identifiability::{analyse, Identifiability, DEFAULT_RANK_TOLERANCE};
-use super::measurements::{Kind, Measurement, MeasurementSet, Observed};
+use super::measurements::{Kind, MeasurementSet};
 use super::model::{
     anchor_of, errors_of, natural_scales, tool_of, unknown_names, unknowns, MeasurementModel,
     ANCHOR, TOOL,
 };
 use super::outliers::{scan, Flagged, OutlierPolicy, DEFAULT_OUTLIER_K};
 use super::plan::{random_poses, PoseSpace};
-use super::solver::{rms, solve, subspace_basis, FREE_WEIGHT};
+use super::solver::{rms, solve, solve_from, subspace_basis, FREE_WEIGHT};
 use super::uncertainty::{estimate, Uncertainty};
 use crate::config::params::{MAX_ANGLE_ERROR_RAD, MAX_LENGTH_ERROR_MM, MAX_TOOL_MM};
 use crate::config::{Anchor, Identification, ParamFile};
@@ -40,6 +40,11 @@ use crate::sim::Rng;
 pub const DEFAULT_MAX_TOOL_SHIFT_MM: f64 = 1.0;
 /// Residual rows required beyond the structural rank, so the noise can be estimated.
 pub const MIN_REDUNDANT_ROWS: usize = 6;
+/// Largest allowed standard deviation of an identified direction, natural scaled units: 1 mm
+/// for a length, 2 mrad for an angle. Beyond it the data do not determine the direction.
+pub const MAX_DIRECTION_STD: f64 = 1.0;
+/// At most this share of the rows (percent) may be left out as outliers.
+pub const MAX_OUTLIER_PERCENT: usize = 10;
 /// Poses of the well-spread reference set that gives the structural rank.
 const STRUCTURAL_POSES: usize = 60;
 /// Seed of that reference set: fixed, so the same data always get the same verdict.
@@ -60,9 +65,11 @@ pub struct IdentifyOptions {
     pub outliers: OutlierPolicy,
     /// Outlier threshold in robust standard deviations.
     pub outlier_k: f64,
-    /// Refuse errors beyond the parameter file's plausibility limits (5 mm, 0.05 rad). Turn
-    /// it off only to study a fit: the parameter-file loader refuses such values anyway.
-    pub check_plausible: bool,
+    /// Refuse a fit the data cannot vouch for: an identified direction with a standard
+    /// deviation above [`MAX_DIRECTION_STD`], or errors beyond the parameter file's
+    /// plausibility limits (5 mm, 0.05 rad). Turn it off only to study a data set: such a
+    /// file must not reach a robot, and the parameter-file loader refuses the second kind.
+    pub trust_checks: bool,
 }
 
 impl IdentifyOptions {
@@ -75,7 +82,7 @@ impl IdentifyOptions {
             rank_tolerance: DEFAULT_RANK_TOLERANCE,
             outliers: OutlierPolicy::Refuse,
             outlier_k: DEFAULT_OUTLIER_K,
-            check_plausible: true,
+            trust_checks: true,
         }
     }
 
@@ -107,7 +114,8 @@ pub struct Identified {
     pub free_tool: bool,
     /// The fitted anchor and length offset (distances).
     pub anchor: Option<Anchor>,
-    /// The anchor and offset fitted to the nominal model (distances): the "before" baseline.
+    /// The anchor and offset fitted to the nominal model with the tool prior (distances):
+    /// the "before" baseline.
     pub nominal_anchor: Option<Anchor>,
     /// Identifiability at the start point, for the rows used.
     pub analysis: Identifiability,
@@ -127,7 +135,7 @@ pub struct Identified {
     pub poses_used: usize,
     /// RMS of the final fit's residual components, mm.
     pub residual_rms_mm: f64,
-    /// Per-pose error of every input row with the nominal model, mm.
+    /// Per-pose error of every input row with the nominal model and the tool prior, mm.
     pub fit_before_mm: Vec<f64>,
     /// Per-pose error of every input row with the identified model, mm.
     pub fit_after_mm: Vec<f64>,
@@ -172,9 +180,11 @@ pub fn identify(
     let structural = structural_rank(robot, kind, &x0_all, opts.rank_tolerance)?;
 
     let mut excluded: Vec<usize> = Vec::new();
+    // A refit without the outliers starts where the last fit ended.
+    let mut warm_start: Option<DVector<f64>> = None;
     let (fit, scan_result) = loop {
         let active = set.filtered(|i| !excluded.contains(&i));
-        let fit = fit_rows(robot, &active, opts, structural)?;
+        let fit = fit_rows(robot, &active, opts, structural, warm_start.as_ref())?;
         let r_all = all.residuals(&fit.x);
         let s = scan(&r_all, per_pose, opts.outlier_k);
         let new: Vec<usize> = s
@@ -199,10 +209,34 @@ pub fn identify(
         }
         excluded.extend(new);
         excluded.sort_unstable();
+        warm_start = Some(fit.x.clone());
+        if excluded.len() * 100 > set.len() * MAX_OUTLIER_PERCENT {
+            return Err(IdentifyError::TooManyOutliers {
+                flagged: excluded.len(),
+                poses: set.len(),
+                max_percent: MAX_OUTLIER_PERCENT,
+            });
+        }
     };
 
     let x = fit.x.clone();
     let tool_mm = tool_of(&x);
+    let uncertainty = estimate(
+        &fit.jacobian,
+        &fit.basis,
+        &fit.residuals,
+        &fit.analysis.redundancies,
+    )
+    .ok_or(IdentifyError::NoUncertainty)?;
+    if opts.trust_checks
+        && (uncertainty.weakest_std.is_nan() || uncertainty.weakest_std > MAX_DIRECTION_STD)
+    {
+        return Err(IdentifyError::Undetermined {
+            std: uncertainty.weakest_std,
+            limit: MAX_DIRECTION_STD,
+            direction: describe_direction(&uncertainty.weakest_direction, &names, kind),
+        });
+    }
     let mut warnings = Vec::new();
     if !opts.free_tool {
         let shift_mm = (Vector3::from(tool_mm) - Vector3::from(opts.tool_mm)).norm();
@@ -222,16 +256,9 @@ pub fn identify(
                 .to_string(),
         );
     }
-    if opts.check_plausible {
+    if opts.trust_checks {
         check_plausible(&x, &names)?;
     }
-    let uncertainty = estimate(
-        &fit.jacobian,
-        &fit.basis,
-        &fit.residuals,
-        &fit.analysis.redundancies,
-    )
-    .ok_or(IdentifyError::NoUncertainty)?;
     for &(a, b, rho) in &uncertainty.correlated {
         warnings.push(format!(
             "{} and {} are correlated (rho = {rho:+.3}): the data barely separate them",
@@ -247,16 +274,11 @@ pub fn identify(
         ));
     }
 
-    // The "before" baseline: the nominal model with the identified tool (and, for
-    // distances, its own anchor fit).
-    let mut x_nominal = unknowns(&ErrorParams::zero(), tool_mm, None);
-    let mut nominal_anchor = None;
-    if kind == Kind::Distances {
-        let base = fit_anchor(&all, &ErrorParams::zero(), tool_mm)?;
-        nominal_anchor = anchor_of(&base).map(to_anchor);
-        x_nominal = base;
-    }
-    let fit_before_mm = all.per_pose_errors(&all.residuals(&x_nominal));
+    // The "before" baseline is the start point of all rows: the nominal model with the tool
+    // as it was known before the identification (the prior, or the start value of a free
+    // tool), and for distances its own anchor fit.
+    let nominal_anchor = anchor_of(&x0_all).map(to_anchor);
+    let fit_before_mm = all.per_pose_errors(&all.residuals(&x0_all));
     let fit_after_mm = all.per_pose_errors(&all.residuals(&x));
     // Refit: the rows left out, with their deviation from the final fit. Keep: the rows the
     // rule flags in the final fit, which used them.
@@ -378,6 +400,9 @@ fn linear_anchor_guess(points: &[Vector3<f64>], lengths: &[f64]) -> Option<([f64
             _ => 1.0,
         });
         let b = DVector::from_fn(n, |i, _| lengths[i] * lengths[i] - points[i].norm_squared());
+        if a.iter().chain(b.iter()).any(|v| !v.is_finite()) {
+            return None;
+        }
         let svd = a.svd(true, true);
         let top = svd.singular_values.max();
         if svd.singular_values.min() <= 1e-10 * top || !top.is_finite() {
@@ -401,21 +426,8 @@ fn structural_rank(
 ) -> Result<usize, IdentifyError> {
     let tool = tool_of(x0);
     let mut rng = Rng::new(STRUCTURAL_SEED);
-    let poses = random_poses(robot, &PoseSpace::new(tool), STRUCTURAL_POSES, &mut rng)
-        .map_err(|_| IdentifyError::NoAnchor)?;
-    let rows = poses
-        .iter()
-        .map(|q| Measurement {
-            line: 0,
-            q_deg: *q,
-            observed: match kind {
-                Kind::Points => Observed::Point([0.0; 3]),
-                Kind::Distances => Observed::Length(0.0),
-            },
-        })
-        .collect();
-    let reference = MeasurementSet::new(kind, rows);
-    let model = MeasurementModel::new(robot, &reference);
+    let poses = random_poses(robot, &PoseSpace::new(tool), STRUCTURAL_POSES, &mut rng)?;
+    let model = MeasurementModel::design(robot, kind, &poses);
     let (_, j) = model.residuals_and_jacobian(x0);
     let names = unknown_names(kind);
     let a = analyse(&j, &natural_scales(kind), &names, poses.len(), rel_tol)?;
@@ -428,6 +440,7 @@ fn fit_rows(
     set: &MeasurementSet,
     opts: &IdentifyOptions,
     structural: usize,
+    warm_start: Option<&DVector<f64>>,
 ) -> Result<Fit, IdentifyError> {
     let kind = set.kind;
     let model = MeasurementModel::new(robot, set);
@@ -470,7 +483,19 @@ fn fit_rows(
             basis.row_mut(i).fill(0.0);
         }
     }
-    let sol = solve(&model, &x0, &basis)?;
+    // The basis is orthonormal in scaled units: y = (D⁻¹P)ᵀ·D⁻¹(x − x₀).
+    let y_start = match warm_start {
+        Some(xs) if xs.len() == x0.len() => {
+            let d = (xs - &x0).component_div(&scales);
+            let mut ps = basis.clone();
+            for r in 0..ps.nrows() {
+                ps.row_mut(r).unscale_mut(scales[r]);
+            }
+            ps.transpose() * d
+        }
+        _ => DVector::zeros(basis.ncols()),
+    };
+    let sol = solve_from(&model, &x0, &basis, y_start)?;
     let (residuals, jacobian) = model.residuals_and_jacobian(&sol.x);
     Ok(Fit {
         x: sol.x,
@@ -480,6 +505,27 @@ fn fit_rows(
         jacobian,
         evaluations: sol.evaluations,
     })
+}
+
+/// The largest components of a direction (physical units), scaled: `0.71·d_5 − 0.52·a_4 …`.
+fn describe_direction(v: &DVector<f64>, names: &[&str], kind: Kind) -> String {
+    let s = natural_scales(kind);
+    let scaled: Vec<(usize, f64)> = (0..v.len()).map(|i| (i, v[i] / s[i])).collect();
+    let norm = scaled
+        .iter()
+        .map(|(_, x)| x * x)
+        .sum::<f64>()
+        .sqrt()
+        .max(1e-300);
+    let mut parts: Vec<(usize, f64)> = scaled.into_iter().map(|(i, x)| (i, x / norm)).collect();
+    parts.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    parts
+        .iter()
+        .take(4)
+        .filter(|(_, x)| x.abs() > 0.05)
+        .map(|(i, x)| format!("{x:+.2}*{}", names.get(*i).copied().unwrap_or("?")))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Refuses errors beyond the parameter file's plausibility limits.
