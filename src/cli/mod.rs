@@ -15,6 +15,7 @@ mod plan;
 mod serve;
 mod simulate;
 mod tool_offset;
+mod rewrite;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
@@ -46,6 +47,8 @@ enum Command {
     Plan(plan::Args),
     /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
     Simulate(simulate::Args),
+    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
+    Rewrite(rewrite::Args),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -61,6 +64,7 @@ pub fn main() -> ExitCode {
         Command::ToolOffset(a) => tool_offset::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Rewrite(a) => rewrite::run(a),
     };
     match result {
         Ok(code) => code,
