@@ -12,10 +12,10 @@ pub mod io;
 mod logging;
 mod mock_controller;
 mod plan;
+mod rewrite;
 mod serve;
 mod simulate;
 mod tool_offset;
-mod rewrite;
 
 /// Absolute-accuracy compensation of ABB robot joint targets.
 #[derive(Parser, Debug)]
