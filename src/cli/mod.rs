@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod compensate;
+mod demo;
 mod fk;
 mod identify;
 pub mod io;
@@ -26,20 +27,23 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
-    Rewrite(rewrite::Args),
-    /// Forward kinematics: joint CSV (q1..q6, deg) on stdin, measured point CSV (mm) on stdout.
-    Fk(fk::Args),
-    /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
-    Compensate(compensate::Args),
-    /// Identify the errors from measurements: writes a parameter file and prints a report.
-    Identify(identify::Args),
-    /// The tool offset from joint-5 rotations (paper, equation 16).
-    ToolOffset(tool_offset::Args),
+    /// The whole calibrated cell on this machine: mock robot, tracker, identification,
+    /// daemon; prints a before/after table like the paper's Table VIII.
+    Demo(demo::Args),
     /// Plan which poses to measure: joint CSV on stdout, observability on stderr.
     Plan(plan::Args),
     /// Simulate measurements from a "true" parameter file: measurement CSV on stdout.
     Simulate(simulate::Args),
+    /// The tool offset from joint-5 rotations (paper, equation 16).
+    ToolOffset(tool_offset::Args),
+    /// Identify the errors from measurements: writes a parameter file and prints a report.
+    Identify(identify::Args),
+    /// Forward kinematics: joint CSV (q1..q6, deg) on stdin, measured point CSV (mm) on stdout.
+    Fk(fk::Args),
+    /// Compensate joint targets: joint CSV on stdin, compensated joints CSV on stdout.
+    Compensate(compensate::Args),
+    /// Rewrite the MoveAbsJ targets and jointtarget declarations of a RAPID program.
+    Rewrite(rewrite::Args),
     /// The daemon: listen for an OLP sender, compensate every MoveAbsJ target on its way to
     /// the controller, pass the replies back (protocol/PROTOCOL.md).
     Serve(serve::Args),
@@ -51,15 +55,16 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Rewrite(a) => rewrite::run(a),
         Command::Fk(a) => fk::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Serve(a) => serve::run(a),
+        Command::MockController(a) => mock_controller::run(a),
+        Command::Demo(a) => demo::run_cli(a),
         Command::Identify(a) => identify::run(a),
         Command::ToolOffset(a) => tool_offset::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Simulate(a) => simulate::run(a),
-        Command::Serve(a) => serve::run(a),
-        Command::MockController(a) => mock_controller::run(a),
+        Command::Rewrite(a) => rewrite::run(a),
     };
     match result {
         Ok(code) => code,
