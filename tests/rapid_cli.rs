@@ -32,7 +32,10 @@ fn abscomp(args: &[&str], stdin: Option<&[u8]>) -> Output {
     {
         let mut si = child.stdin.take().unwrap();
         if let Some(bytes) = stdin {
-            si.write_all(bytes).unwrap();
+            // The command may refuse and exit before reading: a closed pipe is fine.
+            if let Err(e) = si.write_all(bytes) {
+                assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "{e}");
+            }
         }
     }
     child.wait_with_output().unwrap()

@@ -37,29 +37,28 @@ fn number(rng: &mut Rng, v: f64) -> String {
     }
 }
 
-/// Random joints that the compensator accepts (near shoulder or elbow singularities it
-/// rightly refuses; refusals have their own tests).
-fn joints(rng: &mut Rng) -> [f64; 6] {
+/// Random joints, printed in random RAPID spellings, whose printed values the compensator
+/// accepts (near shoulder or elbow singularities it rightly refuses; refusals have their
+/// own tests). The check is on the text, since `{:.1E}` or a rounded integer can move a
+/// value by several degrees.
+fn printed_joints(rng: &mut Rng) -> Vec<String> {
     let comp = table_ii();
     loop {
         let q: [f64; 6] = std::array::from_fn(|k| {
             let (lo, hi) = LIMITS_DEG[k];
             rng.range(lo * 0.8, hi * 0.8)
         });
-        // What the compensator sees is the printed value: check that one.
-        if comp
-            .compensate(&q.map(|v| (v * 10.0).round() / 10.0))
-            .is_ok()
-            && comp.compensate(&q).is_ok()
-        {
-            return q;
+        let rax: Vec<String> = q.iter().map(|&v| number(rng, v)).collect();
+        let printed: Vec<f64> = rax.iter().map(|t| t.parse().unwrap()).collect();
+        let printed: [f64; 6] = std::array::from_fn(|k| printed[k]);
+        if comp.compensate(&printed).is_ok() {
+            return rax;
         }
     }
 }
 
 fn target(rng: &mut Rng, nl: &str) -> String {
-    let q = joints(rng);
-    let rax: Vec<String> = q.iter().map(|&v| number(rng, v)).collect();
+    let rax = printed_joints(rng);
     let eax: Vec<&str> = (0..6)
         .map(|_| pick(rng, &["9E9", "9E+09", "9E+9", "9e9", "9e+09", "3399.99"]))
         .collect();
