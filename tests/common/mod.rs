@@ -25,24 +25,10 @@ pub fn shared_dir(test: &str) -> Option<PathBuf> {
     }
 }
 
-/// The 15 joint configurations of the paper's Table VII (degrees), in its order.
-pub const PAPER_CONFIGS_DEG: [[f64; 6]; 15] = [
-    [42.0, 11.0, 45.0, 0.0, 26.0, 12.0],
-    [30.0, 30.0, 30.0, 30.0, 30.0, 30.0],
-    [111.0, 29.0, 46.0, 33.0, 78.0, 61.0],
-    [19.0, 22.0, 44.0, -17.0, 26.0, 54.0],
-    [14.0, -3.0, 26.0, -10.0, 55.0, 21.0],
-    [-22.0, 42.0, -44.0, 7.0, 48.0, -10.0],
-    [-37.0, 3.0, 43.0, -1.0, 3.0, -51.0],
-    [-15.0, 60.0, -5.0, -10.0, -10.0, 15.0],
-    [16.0, 30.0, 11.0, 27.0, 8.0, 10.0],
-    [11.0, 54.0, -15.0, -42.0, 45.0, -2.0],
-    [-130.0, -15.0, 55.0, -26.0, 19.0, 6.0],
-    [10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
-    [10.0, -20.0, 30.0, -30.0, 40.0, -40.0],
-    [22.0, 32.0, -12.0, 25.0, 41.0, 26.0],
-    [-80.0, -20.0, 14.0, 63.0, 24.0, 7.0],
-];
+/// The 15 joint configurations of the paper's Table VII (degrees), in its order: the same
+/// table the demo's built-in program starts with.
+#[allow(unused_imports)]
+pub use abscomp::demo::program::PAPER_CONFIGS_DEG;
 
 /// Paper Table III, right-hand columns: exact ΔP (mm) of the 15 configurations.
 pub const TABLE_III_EXACT_MM: [[f64; 3]; 15] = [
