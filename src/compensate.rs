@@ -270,16 +270,12 @@ impl Compensator {
                 // Only a wrist singularity may trade orientation for position. At a shoulder
                 // or elbow singularity the Newton result (too large) or its failure is kept,
                 // and the checks refuse it.
-                newton if self.wrist_singular(&q) => {
-                    let _ = newton;
-                    self.singular_fallback(&q, &target, &target_point)
-                }
-                Some(s) => s,
-                None => Solved {
+                _ if self.wrist_singular(&q) => self.singular_fallback(&q, &target, &target_point),
+                newton => newton.unwrap_or(Solved {
                     q,
                     iterations: self.settings.max_iterations,
                     singular: false,
-                },
+                }),
             },
         };
         self.check(q_deg, &q, solved, &target, &target_point)

@@ -17,7 +17,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::config::daemon::RawDaemonConfig;
 use crate::config::ParamFile;
-use crate::demo::program::{sample_program, SampleProgram};
+use crate::demo::program::sample_program;
 use crate::demo::table::{improvement_pct, table_viii};
 use crate::identify::output::{write_atomic, write_param_file};
 use crate::identify::plan::{plan_poses, PlanSettings};
@@ -504,9 +504,4 @@ pub async fn run(opts: &DemoOptions) -> Result<DemoReport, DemoError> {
         files,
         passed,
     })
-}
-
-/// The program the demo streams, for tests and the README.
-pub fn demo_program(opts: &DemoOptions) -> SampleProgram {
-    sample_program(opts.path_moves, opts.seed.unwrap_or(1))
 }
