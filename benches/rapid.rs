@@ -9,7 +9,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
@@ -140,12 +142,7 @@ fn program(statements: usize, moves_every: usize, comp: &Compensator) -> Vec<u8>
 }
 
 fn shared_stress() -> Option<Vec<u8>> {
-    let dir = match std::env::var_os("ABSCOMP_SHARED") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("shared"),
-    };
+    let dir = common::shared_dir("rapid bench (stress program)")?;
     std::fs::read(dir.join("reference").join("rapid-stress.mod")).ok()
 }
 
