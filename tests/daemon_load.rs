@@ -18,22 +18,8 @@ fn two_hundred_thousand_statements_arrive_whole_with_flat_daemon_memory() {
     let dir = tempfile::tempdir().unwrap();
     let p = params("paper-table-ii-smr.toml");
     let ledger_path = dir.path().join("ledger.csv");
-    let audit = dir.path().join("audit.jsonl");
-    let mock = Proc::mock(&[
-        "--truth",
-        p.to_str().unwrap(),
-        "--record",
-        ledger_path.to_str().unwrap(),
-    ]);
-    let daemon = Proc::daemon(
-        mock.addr,
-        &[
-            "--params",
-            p.to_str().unwrap(),
-            "--audit-log",
-            audit.to_str().unwrap(),
-        ],
-    );
+    let (mock, daemon, audit) =
+        Proc::cell(&p, &["--record", ledger_path.to_str().unwrap()], dir.path());
     let input = load_program(STATEMENTS);
     let moves = STATEMENTS / 2;
 

@@ -25,22 +25,8 @@ fn sighup_keeps_the_old_file_when_the_new_one_is_bad_and_applies_a_good_one_from
     let zero = std::fs::read(params("zero.toml")).unwrap();
     std::fs::write(&p, &table_ii).unwrap();
     let ledger_path = dir.path().join("ledger.csv");
-    let audit = dir.path().join("audit.jsonl");
-    let mock = Proc::mock(&[
-        "--truth",
-        p.to_str().unwrap(),
-        "--record",
-        ledger_path.to_str().unwrap(),
-    ]);
-    let daemon = Proc::daemon(
-        mock.addr,
-        &[
-            "--params",
-            p.to_str().unwrap(),
-            "--audit-log",
-            audit.to_str().unwrap(),
-        ],
-    );
+    let (_mock, daemon, audit) =
+        Proc::cell(&p, &["--record", ledger_path.to_str().unwrap()], dir.path());
     let mut s = Sender::connect(daemon.addr);
     s.write(mv(&X).as_bytes()).unwrap();
     s.wait_for("ACK 1 1\n");

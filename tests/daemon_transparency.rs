@@ -54,22 +54,8 @@ fn every_sample_arrives_as_the_rewriter_makes_it_whatever_the_segmentation() {
     let dir = tempfile::tempdir().unwrap();
     let p = params("paper-table-ii-smr.toml");
     let capture = dir.path().join("capture.bin");
-    let audit = dir.path().join("audit.jsonl");
-    let mock = Proc::mock(&[
-        "--truth",
-        p.to_str().unwrap(),
-        "--capture",
-        capture.to_str().unwrap(),
-    ]);
-    let daemon = Proc::daemon(
-        mock.addr,
-        &[
-            "--params",
-            p.to_str().unwrap(),
-            "--audit-log",
-            audit.to_str().unwrap(),
-        ],
-    );
+    let (mock, daemon, _audit) =
+        Proc::cell(&p, &["--capture", capture.to_str().unwrap()], dir.path());
     // Whole, in pieces of 1 to 3 bytes, in pieces of 1 to 500 bytes.
     let splits: [Option<usize>; 3] = [None, Some(3), Some(500)];
     let mut sessions = 0;

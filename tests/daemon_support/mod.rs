@@ -103,6 +103,21 @@ impl Proc {
         Proc::start(&all)
     }
 
+    /// A mock controller whose truth is `params` (plus `mock_args`) and a daemon compensating
+    /// with the same file, its audit log at `dir/audit.jsonl`.
+    pub fn cell(params: &Path, mock_args: &[&str], dir: &Path) -> (Proc, Proc, PathBuf) {
+        let p = params.to_str().unwrap();
+        let audit = dir.join("audit.jsonl");
+        let mut args = vec!["--truth", p];
+        args.extend_from_slice(mock_args);
+        let mock = Proc::mock(&args);
+        let daemon = Proc::daemon(
+            mock.addr,
+            &["--params", p, "--audit-log", audit.to_str().unwrap()],
+        );
+        (mock, daemon, audit)
+    }
+
     /// Every log line so far.
     pub fn log(&self) -> Vec<String> {
         self.log.0.lock().unwrap().clone()
