@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Matrix6, Vector3};
 use super::errors::ErrorParams;
 use super::mdh::{Frame, Mdh};
 use super::robot::RobotModel;
+use super::trig::JointTrig;
 
 /// Joint angles of the six axes, rad.
 pub type JointsRad = [f64; 6];
@@ -77,12 +78,34 @@ impl Kinematics {
         self.tool_mm
     }
 
+    /// The full joint angles θ_i = q_i + offset_i (rad) of this model at `q`, with their
+    /// sines and cosines.
+    pub fn trig(&self, q: &JointsRad) -> JointTrig {
+        JointTrig::of(self.theta_rad(q))
+    }
+
+    /// The same as [`Kinematics::trig`], derived from `near` (of this or another model at
+    /// nearby joints) where the angles are close.
+    pub fn trig_near(&self, q: &JointsRad, near: &JointTrig) -> JointTrig {
+        near.near(self.theta_rad(q))
+    }
+
+    fn theta_rad(&self, q: &JointsRad) -> [f64; 6] {
+        std::array::from_fn(|i| q[i] + self.links[i].theta_offset_rad)
+    }
+
     /// Flange frame {6} in {m} as a rotation matrix and translation (mm).
     #[inline]
     pub fn flange_frame(&self, q: &JointsRad) -> Frame {
+        self.flange_frame_trig(&self.trig(q))
+    }
+
+    /// [`Kinematics::flange_frame`] from the joints' sines and cosines.
+    #[inline]
+    pub fn flange_frame_trig(&self, t: &JointTrig) -> Frame {
         let mut f = self.base;
         for i in 0..6 {
-            f = self.links[i].compose_onto(&f, q[i]);
+            f = self.links[i].compose_onto_trig(&f, t.sin[i], t.cos[i]);
             if i + 1 == self.hayati_after_link {
                 f = f.compose(&self.beta);
             }
@@ -93,11 +116,16 @@ impl Kinematics {
     /// The flange frame and the 6×6 flange Jacobian (rows `[v (mm/rad); ω]`) in one pass:
     /// what each Newton step of the pose compensation needs.
     pub fn flange_and_jacobian(&self, q: &JointsRad) -> (Frame, Matrix6<f64>) {
+        self.flange_and_jacobian_trig(&self.trig(q))
+    }
+
+    /// [`Kinematics::flange_and_jacobian`] from the joints' sines and cosines.
+    pub fn flange_and_jacobian_trig(&self, t: &JointTrig) -> (Frame, Matrix6<f64>) {
         let mut axes = [Vector3::zeros(); 6];
         let mut origins = [Vector3::zeros(); 6];
         let mut f = self.base;
         for i in 0..6 {
-            f = self.links[i].compose_onto(&f, q[i]);
+            f = self.links[i].compose_onto_trig(&f, t.sin[i], t.cos[i]);
             axes[i] = f.rot.column(2).into_owned();
             origins[i] = f.pos;
             if i + 1 == self.hayati_after_link {
@@ -131,6 +159,11 @@ impl Kinematics {
 
     /// All intermediate frames of one evaluation, for the Jacobians.
     pub fn frames(&self, q: &JointsRad) -> ChainFrames {
+        self.frames_trig(&self.trig(q))
+    }
+
+    /// [`Kinematics::frames`] from the joints' sines and cosines.
+    pub fn frames_trig(&self, t: &JointTrig) -> ChainFrames {
         let mut before = [Frame::identity(); 7];
         let mut after = [Frame::identity(); 7];
         let mut hayati_parent = Frame::identity();
@@ -138,7 +171,7 @@ impl Kinematics {
         let mut f = self.base;
         for i in 0..6 {
             before[i + 1] = f;
-            f = self.links[i].compose_onto(&f, q[i]);
+            f = self.links[i].compose_onto_trig(&f, t.sin[i], t.cos[i]);
             if i + 1 == self.hayati_after_link {
                 hayati_parent = f;
                 after[i + 1] = f;

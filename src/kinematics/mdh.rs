@@ -111,6 +111,12 @@ impl Mdh {
     #[inline]
     pub fn compose_onto(&self, parent: &Frame, q_rad: f64) -> Frame {
         let (st, ct) = (q_rad + self.theta_offset_rad).sin_cos();
+        self.compose_onto_trig(parent, st, ct)
+    }
+
+    /// `parent · self.transform(q)` given `sin θ` and `cos θ` of θ = q + offset.
+    #[inline]
+    pub fn compose_onto_trig(&self, parent: &Frame, st: f64, ct: f64) -> Frame {
         let (sa, ca) = (self.sin_alpha, self.cos_alpha);
         let f0 = parent.rot.column(0);
         let f1 = parent.rot.column(1);

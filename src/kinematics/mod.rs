@@ -6,6 +6,7 @@ pub mod errors;
 pub mod jacobian;
 pub mod mdh;
 pub mod robot;
+pub mod trig;
 
 pub use chain::{deg_to_rad, rad_to_deg, ChainFrames, JointsRad, Kinematics};
 pub use errors::{ErrorParams, ErrorVector, N_ERRORS, PARAM_NAMES};
@@ -15,3 +16,4 @@ pub use jacobian::{
 };
 pub use mdh::{Frame, Mdh};
 pub use robot::{RobotFileError, RobotModel};
+pub use trig::JointTrig;

@@ -16,10 +16,12 @@
 use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
 use std::fmt;
 
+mod linalg;
+
 use crate::config::ParamFile;
 use crate::kinematics::{
-    deg_to_rad, flange_jacobian_of, point_jacobian_of, rad_to_deg, Frame, JointsRad, Kinematics,
-    RobotModel,
+    deg_to_rad, flange_jacobian_of, point_jacobian_of, rad_to_deg, ChainFrames, Frame, JointTrig,
+    JointsRad, Kinematics, RobotModel,
 };
 
 /// Default largest allowed correction per joint, degrees.
@@ -31,17 +33,15 @@ pub const DEFAULT_MAX_ITERATIONS: u32 = 50;
 /// Lever arm that converts an orientation error (rad) into a comparable length (mm) for the
 /// pose-mode convergence test: 1 µrad at 1 m is 1 µm.
 const ORIENTATION_LEVER_MM: f64 = 1000.0;
-/// The singular fallback drops the orientation directions whose singular value (rad/rad)
-/// lies below a threshold: moving along them would swing q4 and q6 against each other. It
-/// tries these thresholds in turn and keeps the first result within the allowed correction;
-/// the last, infinite one matches the position alone.
-/// A Newton step smaller than this (rad) leaves an error of the order of its square
-/// (1e-14 rad, 1e-11 mm at 1 m): far below the tolerance, which `check` verifies anyway.
-const NEWTON_STEP_DONE_RAD: f64 = 1e-7;
+/// The wrist-singular fallback stops when its next step would be smaller than this (rad).
+const SINGULAR_STEP_DONE_RAD: f64 = 1e-10;
 /// Share of the weakest joint-space direction's squared norm on joints 4–6 above which a
 /// near-singularity counts as a wrist singularity.
 const WRIST_SHARE: f64 = 0.9;
-const WRIST_SINGULAR_THRESHOLDS: [f64; 8] = [0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, f64::INFINITY];
+/// Orientation directions whose singular value (rad/rad) is below this are always dropped
+/// by the wrist-singular fallback: moving along them would swing q4 and q6 against each
+/// other.
+const WRIST_MIN_SINGULAR: f64 = 0.05;
 
 /// How a target is compensated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -215,6 +215,48 @@ struct Solved {
     q: JointsRad,
     iterations: u32,
     singular: bool,
+    /// The actual flange frame at `q`, when the solve already has it.
+    flange: Option<Frame>,
+}
+
+/// The wrist-singular fallback's linearisation at the commanded joints: the prioritised
+/// step's matrices, kept for every iteration (the corrections are small, so they barely
+/// change) and the orientation freedom left once the point is matched, by strength.
+struct Prioritised {
+    /// Minimum-norm inverse of the 3×6 point Jacobian, rad/mm.
+    jp_pinv: SMatrix<f64, 6, 3>,
+    /// Orientation rows of the flange Jacobian, rad/rad.
+    jo: SMatrix<f64, 3, 6>,
+    /// `jo` restricted to the point Jacobian's null space.
+    m: SMatrix<f64, 3, 6>,
+    /// Eigenvalues and unit eigenvectors of `m mᵀ`, strongest first, the first `usable`
+    /// above [`WRIST_MIN_SINGULAR`] squared.
+    directions: [(f64, Vector3<f64>); 3],
+    /// How many of `directions` may be kept.
+    usable: usize,
+}
+
+impl Prioritised {
+    /// The map from the orientation error left after the point step to the joint step,
+    /// along the `keep` strongest directions (rad/rad).
+    fn orientation_map(&self, keep: usize) -> SMatrix<f64, 6, 3> {
+        let mut b_pinv = Matrix3::zeros();
+        for (lambda, v) in &self.directions[..keep.min(self.usable)] {
+            b_pinv += v * v.transpose() / *lambda;
+        }
+        self.m.transpose() * b_pinv
+    }
+
+    /// The joint step (rad) for the errors of the point (mm) and the orientation (rad).
+    fn step(
+        &self,
+        map: &SMatrix<f64, 6, 3>,
+        e_p: &Vector3<f64>,
+        e_o: &Vector3<f64>,
+    ) -> Vector6<f64> {
+        let dp = self.jp_pinv * e_p;
+        dp + map * (e_o - self.jo * dp)
+    }
 }
 
 impl Compensator {
@@ -260,50 +302,73 @@ impl Compensator {
             }
         }
         let q = deg_to_rad(q_deg);
-        let target = self.nominal.flange_frame(&q);
+        // Every evaluation below is within a fraction of a degree of `q`: one set of sines
+        // and cosines serves them all (`JointTrig::near`).
+        let tq = self.actual.trig(&q);
+        let target = self
+            .nominal
+            .flange_frame_trig(&self.nominal.trig_near(&q, &tq));
         let target_point = target.transform_point(&self.nominal.tool_mm());
         let solved = match self.settings.mode {
-            Mode::Paper => self.paper_step(&q, &target_point),
-            Mode::Position => self.position_solve(&q, &target_point),
-            Mode::Pose => match self.pose_solve(&q, &target) {
-                Some(s) if self.within_correction(&q, &s.q) => s,
-                // Only a wrist singularity may trade orientation for position. At a shoulder
-                // or elbow singularity the Newton result (too large) or its failure is kept,
-                // and the checks refuse it.
-                _ if self.wrist_singular(&q) => self.singular_fallback(&q, &target, &target_point),
-                newton => newton.unwrap_or(Solved {
-                    q,
-                    iterations: self.settings.max_iterations,
-                    singular: false,
-                }),
-            },
+            Mode::Paper => self.paper_step(&q, &tq, &target_point),
+            Mode::Position => self.position_solve(&q, &tq, &target_point),
+            Mode::Pose => {
+                let start = self.actual.flange_and_jacobian_trig(&tq);
+                match self.pose_solve(&q, &tq, &target, &start, true) {
+                    Some(s) if self.within_correction(&q, &s.q) => s,
+                    // Only a wrist singularity may trade orientation for position. At a
+                    // shoulder or elbow singularity the full Newton result (too large) or its
+                    // failure is kept, and the checks refuse it.
+                    _ if self.wrist_singular(&start.1) => {
+                        self.singular_fallback(&q, &tq, &target, &target_point)
+                    }
+                    _ => self
+                        .pose_solve(&q, &tq, &target, &start, false)
+                        .unwrap_or(Solved {
+                            q,
+                            iterations: self.settings.max_iterations,
+                            singular: false,
+                            flange: None,
+                        }),
+                }
+            }
         };
-        self.check(q_deg, &q, solved, &target, &target_point)
+        self.check(q_deg, &q, &tq, solved, &target, &target_point)
     }
 
-    /// Whether the weakest direction of the flange Jacobian at `q` moves mainly the wrist
+    /// Whether the weakest direction of the flange Jacobian `j` moves mainly the wrist
     /// joints 4–6 (a wrist singularity) rather than the arm (shoulder or elbow).
-    fn wrist_singular(&self, q: &JointsRad) -> bool {
-        let mut j = self.actual.flange_jacobian(q);
+    fn wrist_singular(&self, j: &Matrix6<f64>) -> bool {
+        let mut j = *j;
         // Make the rows comparable: translations (mm/rad) over a lever arm, rotations as is.
         for r in 0..3 {
             for c in 0..6 {
                 j[(r, c)] /= ORIENTATION_LEVER_MM;
             }
         }
-        let svd = j.svd(false, true);
-        let Some(v_t) = svd.v_t else { return false };
-        let Some((k, _)) = svd
-            .singular_values
-            .iter()
-            .enumerate()
-            .min_by(|a, b| a.1.total_cmp(b.1))
-        else {
-            return false;
+        let v = match linalg::weakest_direction6(&j) {
+            Some(v) => v,
+            None => {
+                let svd = j.svd(false, true);
+                let Some(v_t) = svd.v_t else { return false };
+                let Some((k, _)) = svd
+                    .singular_values
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.total_cmp(b.1))
+                else {
+                    return false;
+                };
+                v_t.row(k).transpose()
+            }
         };
-        let v = v_t.row(k);
         let wrist: f64 = (3..6).map(|c| v[c] * v[c]).sum();
         wrist > WRIST_SHARE
+    }
+
+    /// The actual model's joint sines and cosines at `x`, near the commanded `tq`.
+    fn at(&self, x: &JointsRad, tq: &JointTrig) -> JointTrig {
+        self.actual.trig_near(x, tq)
     }
 
     fn within_correction(&self, q: &JointsRad, x: &JointsRad) -> bool {
@@ -312,117 +377,190 @@ impl Compensator {
     }
 
     /// Newton on the 6×6 flange Jacobian; `None` if it is singular or does not converge.
-    /// It stops once a step is so small that the error after it is below rounding (Newton
-    /// converges quadratically); [`Compensator::check`] then verifies the residual.
-    fn pose_solve(&self, q: &JointsRad, target: &Frame) -> Option<Solved> {
+    /// The Jacobian and its LU factors are kept while the error shrinks at least tenfold a
+    /// step (the chord method: the corrections are small, so the Jacobian barely changes) and
+    /// refreshed otherwise. It stops when the measured point is within a hundredth of the
+    /// tolerance and the orientation within the same length over [`ORIENTATION_LEVER_MM`];
+    /// [`Compensator::check`] reuses the last frame. With `give_up` it returns `None` as
+    /// soon as the solution is further from `q` than twice the allowed correction: the
+    /// caller only needs to know that it will not fit.
+    fn pose_solve(
+        &self,
+        q: &JointsRad,
+        tq: &JointTrig,
+        target: &Frame,
+        start: &(Frame, Matrix6<f64>),
+        give_up: bool,
+    ) -> Option<Solved> {
+        let tol = self.settings.tolerance_mm * 1e-2;
+        let give_up_rad = 2.0 * self.settings.max_correction_deg.to_radians();
+        let tool = self.actual.tool_mm();
+        let target_point = target.transform_point(&tool);
         let mut x = *q;
-        for it in 1..=self.settings.max_iterations {
-            let (f, j) = self.actual.flange_and_jacobian(&x);
+        let (mut f, j) = *start;
+        let mut lu = j.lu();
+        let mut last = f64::INFINITY;
+        for it in 0..=self.settings.max_iterations {
             let e_p = target.pos - f.pos;
             let e_o = rotation_error(&target.rot, &f.rot);
+            let point_err = (f.transform_point(&tool) - target_point).norm();
+            if point_err <= tol && e_o.norm() * ORIENTATION_LEVER_MM <= 10.0 * tol {
+                return Some(Solved {
+                    q: x,
+                    iterations: it,
+                    singular: false,
+                    flange: Some(f),
+                });
+            }
+            if it == self.settings.max_iterations {
+                break;
+            }
+            let size = e_p.norm() + e_o.norm() * ORIENTATION_LEVER_MM;
+            if size > 0.1 * last && it > 0 {
+                lu = self
+                    .actual
+                    .flange_and_jacobian_trig(&self.at(&x, tq))
+                    .1
+                    .lu();
+            }
+            last = size;
             let e = Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
-            let dx = j.lu().solve(&e)?;
+            let dx = lu.solve(&e)?;
             if !dx.iter().all(|v| v.is_finite()) || dx.amax() > 0.5 {
                 return None;
             }
             for i in 0..6 {
                 x[i] += dx[i];
             }
-            if dx.amax() < NEWTON_STEP_DONE_RAD {
-                return Some(Solved {
-                    q: x,
-                    iterations: it,
-                    singular: false,
-                });
+            if give_up && (0..6).any(|i| (x[i] - q[i]).abs() > give_up_rad) {
+                return None;
             }
+            f = self.actual.flange_frame_trig(&self.at(&x, tq));
         }
         None
     }
 
     /// The fallback when the exact pose is singular or needs more than the allowed
-    /// correction: the first threshold whose result fits, else the position-only result
-    /// (which the checks will then refuse).
+    /// correction: keep as many of the strong orientation directions as fit within the
+    /// allowed correction (judged from the first step, verified on the result), down to
+    /// none (the position alone, which the checks refuse if even that does not fit).
     fn singular_fallback(
         &self,
         q: &JointsRad,
+        tq: &JointTrig,
         target: &Frame,
         target_point: &Vector3<f64>,
     ) -> Solved {
-        let mut last = None;
-        for threshold in WRIST_SINGULAR_THRESHOLDS {
-            let s = self.singular_solve(q, target, target_point, threshold);
-            if self.within_correction(q, &s.q) {
+        let fr = self.actual.frames_trig(tq);
+        let Some(lin) = self.prioritised(&fr) else {
+            return Solved {
+                q: *q,
+                iterations: 0,
+                singular: true,
+                flange: None,
+            };
+        };
+        let e_p = target_point - fr.point_mm;
+        let e_o = rotation_error(&target.rot, &fr.after[6].rot);
+        let max = self.settings.max_correction_deg.to_radians();
+        let mut keep = (0..=lin.usable)
+            .rev()
+            .find(|k| lin.step(&lin.orientation_map(*k), &e_p, &e_o).amax() <= max)
+            .unwrap_or(0);
+        loop {
+            let s = self.singular_solve(q, tq, target, target_point, &lin, keep);
+            if keep == 0 || self.within_correction(q, &s.q) {
                 return s;
             }
-            last = Some(s);
+            keep -= 1;
         }
-        last.unwrap_or(Solved {
-            q: *q,
-            iterations: 0,
-            singular: true,
+    }
+
+    /// The prioritised step's linearisation from the frames at the commanded joints; `None`
+    /// if the point Jacobian has lost rank.
+    fn prioritised(&self, fr: &ChainFrames) -> Option<Prioritised> {
+        let jp = point_jacobian_of(fr);
+        let jf = flange_jacobian_of(fr);
+        let jo: SMatrix<f64, 3, 6> = jf.fixed_view::<3, 6>(3, 0).into_owned();
+        let jp_pinv = min_norm_pinv(&jp)?;
+        let n = Matrix6::identity() - jp_pinv * jp;
+        let m = jo * n;
+        let b: Matrix3<f64> = m * m.transpose();
+        let (values, vectors) = match linalg::symmetric_eigen3(&b) {
+            Some(e) => e,
+            None => {
+                let e = b.symmetric_eigen();
+                (e.eigenvalues, e.eigenvectors)
+            }
+        };
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|i, j| values[*j].total_cmp(&values[*i]));
+        let directions = order.map(|k| (values[k], vectors.column(k).into_owned()));
+        let usable = directions
+            .iter()
+            .take_while(|(lambda, _)| *lambda > WRIST_MIN_SINGULAR * WRIST_MIN_SINGULAR)
+            .count();
+        Some(Prioritised {
+            jp_pinv,
+            jo,
+            m,
+            directions,
+            usable,
         })
     }
 
-    /// Prioritised step: the measured point exactly, the orientation in the remaining
-    /// freedom, without the directions whose singular value is below `threshold` (rad/rad).
+    /// Prioritised steps with the linearisation at `q` (the chord method): the measured
+    /// point exactly, the orientation along the `keep` strongest directions left. Stops
+    /// when the point is within a hundredth of the tolerance and the step is below
+    /// rounding.
     fn singular_solve(
         &self,
         q: &JointsRad,
+        tq: &JointTrig,
         target: &Frame,
         target_point: &Vector3<f64>,
-        threshold: f64,
+        lin: &Prioritised,
+        keep: usize,
     ) -> Solved {
-        let tol = self.settings.tolerance_mm;
+        let tol = self.settings.tolerance_mm * 1e-2;
+        let tool = self.actual.tool_mm();
+        let map = lin.orientation_map(keep);
         let mut x = *q;
-        let mut iterations = self.settings.max_iterations;
         for it in 0..self.settings.max_iterations {
-            let fr = self.actual.frames(&x);
-            let e_p = target_point - fr.point_mm;
-            let e_o = rotation_error(&target.rot, &fr.after[6].rot);
-            let jp = point_jacobian_of(&fr);
-            let jf = flange_jacobian_of(&fr);
-            let jo: SMatrix<f64, 3, 6> = jf.fixed_view::<3, 6>(3, 0).into_owned();
-            let Some(jp_pinv) = min_norm_pinv(&jp) else {
-                iterations = it;
-                break;
-            };
-            let dp = jp_pinv * e_p;
-            let n = Matrix6::identity() - jp_pinv * jp;
-            let m = jo * n;
-            let b: Matrix3<f64> = m * m.transpose();
-            let eig = b.symmetric_eigen();
-            let mut b_pinv = Matrix3::zeros();
-            for k in 0..3 {
-                let lambda = eig.eigenvalues[k];
-                if lambda > threshold * threshold {
-                    let v = eig.eigenvectors.column(k);
-                    b_pinv += v * v.transpose() / lambda;
-                }
+            let f = self.actual.flange_frame_trig(&self.at(&x, tq));
+            let e_p = target_point - f.transform_point(&tool);
+            let e_o = rotation_error(&target.rot, &f.rot);
+            let dx = lin.step(&map, &e_p, &e_o);
+            if e_p.norm() <= tol && dx.amax() < SINGULAR_STEP_DONE_RAD {
+                return Solved {
+                    q: x,
+                    iterations: it,
+                    singular: true,
+                    flange: Some(f),
+                };
             }
-            let d_o = m.transpose() * (b_pinv * (e_o - jo * dp));
-            let dx = dp + d_o;
+            if !dx.iter().all(|v| v.is_finite()) {
+                break;
+            }
             for i in 0..6 {
                 x[i] += dx[i];
-            }
-            if e_p.norm() < tol * 1e-3 && dx.amax() < 1e-13 {
-                iterations = it + 1;
-                break;
             }
         }
         Solved {
             q: x,
-            iterations,
+            iterations: self.settings.max_iterations,
             singular: true,
+            flange: None,
         }
     }
 
     /// Minimum-norm steps on the 3×6 point Jacobian, iterated.
-    fn position_solve(&self, q: &JointsRad, target_point: &Vector3<f64>) -> Solved {
+    fn position_solve(&self, q: &JointsRad, tq: &JointTrig, target_point: &Vector3<f64>) -> Solved {
         let tol = self.settings.tolerance_mm;
         let mut x = *q;
         let mut iterations = self.settings.max_iterations;
         for it in 0..self.settings.max_iterations {
-            let fr = self.actual.frames(&x);
+            let fr = self.actual.frames_trig(&self.at(&x, tq));
             let e_p = target_point - fr.point_mm;
             if e_p.norm() < tol * 1e-3 {
                 iterations = it;
@@ -441,13 +579,14 @@ impl Compensator {
             q: x,
             iterations,
             singular: false,
+            flange: None,
         }
     }
 
     /// The paper's single step: `Δθ = J_θ⁺ (P_actual − P_nominal)`, `θ' = θ − Δθ`, with
     /// `J_θ` of the actual model at the commanded joints.
-    fn paper_step(&self, q: &JointsRad, target_point: &Vector3<f64>) -> Solved {
-        let fr = self.actual.frames(q);
+    fn paper_step(&self, q: &JointsRad, tq: &JointTrig, target_point: &Vector3<f64>) -> Solved {
+        let fr = self.actual.frames_trig(tq);
         let dp = fr.point_mm - target_point;
         let mut x = *q;
         if let Some(pinv) = min_norm_pinv(&point_jacobian_of(&fr)) {
@@ -460,6 +599,7 @@ impl Compensator {
             q: x,
             iterations: 1,
             singular: false,
+            flange: None,
         }
     }
 
@@ -467,11 +607,15 @@ impl Compensator {
         &self,
         q_deg: &[f64; 6],
         q: &JointsRad,
+        tq: &JointTrig,
         solved: Solved,
         target: &Frame,
         target_point: &Vector3<f64>,
     ) -> Result<Compensation, Refusal> {
-        let flange = self.actual.flange_frame(&solved.q);
+        let flange = match solved.flange {
+            Some(f) => f,
+            None => self.actual.flange_frame_trig(&self.at(&solved.q, tq)),
+        };
         let residual_mm = (flange.transform_point(&self.actual.tool_mm()) - target_point).norm();
         let orientation_residual_rad = rotation_error(&target.rot, &flange.rot).norm();
         let out_deg = rad_to_deg(&solved.q);
@@ -541,6 +685,12 @@ pub fn rotation_error(target: &Matrix3<f64>, current: &Matrix3<f64>) -> Vector3<
             .max_by(|a, b| rp.column(*a).norm().total_cmp(&rp.column(*b).norm()))
             .unwrap_or(0);
         return rp.column(k).normalize() * std::f64::consts::PI;
+    }
+    if s < 1e-2 && c > 0.0 {
+        // angle / sin(angle) = asin(s) / s by its series: the first omitted term is below
+        // 1e-17 here.
+        let s2 = s * s;
+        return v * (1.0 + s2 * (1.0 / 6.0 + s2 * (3.0 / 40.0 + s2 * (5.0 / 112.0))));
     }
     v * (s.atan2(c) / s)
 }

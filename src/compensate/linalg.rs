@@ -1,0 +1,134 @@
+//! Small dense linear algebra the compensation needs per target, where nalgebra's general
+//! decompositions cost more than the kinematics: the eigen-decomposition of a symmetric
+//! 3×3 matrix (cyclic Jacobi rotations) and the weakest direction of a 6×6 matrix
+//! (power iteration on the inverse of its normal matrix).
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+/// Jacobi sweeps before giving up (three rotations each; a 3×3 needs three or four).
+const MAX_SWEEPS: usize = 30;
+/// Power iterations before taking the current direction.
+const MAX_POWER_ITERATIONS: usize = 200;
+
+/// Eigenvalues (unsorted) and unit eigenvectors (the columns, in the same order) of the
+/// symmetric matrix `a`; `None` if it is not finite or the rotations did not settle.
+pub fn symmetric_eigen3(a: &Matrix3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)> {
+    if !a.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let mut a = *a;
+    let mut v = Matrix3::identity();
+    let scale = a.iter().map(|x| x * x).sum::<f64>();
+    for _ in 0..MAX_SWEEPS {
+        let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
+        if off <= 1e-26 * scale {
+            return Some((Vector3::new(a[(0, 0)], a[(1, 1)], a[(2, 2)]), v));
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            let apq = a[(p, q)];
+            if apq == 0.0 {
+                continue;
+            }
+            // The rotation in the (p, q) plane that zeroes a_pq: t = tan of its angle, the
+            // smaller root of t² + 2θt − 1 = 0.
+            let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            let r = 3 - p - q;
+            let (arp, arq) = (a[(r, p)], a[(r, q)]);
+            a[(p, p)] -= t * apq;
+            a[(q, q)] += t * apq;
+            a[(p, q)] = 0.0;
+            a[(q, p)] = 0.0;
+            a[(r, p)] = c * arp - s * arq;
+            a[(p, r)] = a[(r, p)];
+            a[(r, q)] = s * arp + c * arq;
+            a[(q, r)] = a[(r, q)];
+            for k in 0..3 {
+                let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
+                v[(k, p)] = c * vkp - s * vkq;
+                v[(k, q)] = s * vkp + c * vkq;
+            }
+        }
+    }
+    None
+}
+
+/// The unit right-singular vector of the smallest singular value of the invertible `j`:
+/// the dominant eigenvector of `(jᵀj)⁻¹ = j⁻¹ j⁻ᵀ`. `None` if `j` cannot be inverted; the
+/// caller then needs a full SVD.
+pub fn weakest_direction6(j: &Matrix6<f64>) -> Option<Vector6<f64>> {
+    let inv = j.try_inverse()?;
+    let a = inv * inv.transpose();
+    if !a.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    // Start from the column with the largest diagonal: it cannot miss the dominant direction
+    // unless every eigenvector has a zero there, which a positive definite matrix rules out.
+    let k = (0..6).max_by(|x, y| a[(*x, *x)].total_cmp(&a[(*y, *y)]))?;
+    let mut x = a.column(k).normalize();
+    for _ in 0..MAX_POWER_ITERATIONS {
+        let y = (a * x).normalize();
+        let moved = (y - x).amax();
+        x = y;
+        if moved < 1e-12 {
+            break;
+        }
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jacobi_matches_the_definition() {
+        let a = Matrix3::new(2.0, 0.3, -0.4, 0.3, 1.0, 0.05, -0.4, 0.05, 0.001);
+        let (w, v) = symmetric_eigen3(&a).unwrap();
+        for k in 0..3 {
+            let col = v.column(k);
+            assert!((a * col - col * w[k]).norm() < 1e-14, "{k}");
+            assert!((col.norm() - 1.0).abs() < 1e-14);
+        }
+        assert!((v.transpose() * v - Matrix3::identity()).norm() < 1e-14);
+        let mut ours: Vec<f64> = w.iter().copied().collect();
+        let mut theirs: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
+        ours.sort_by(f64::total_cmp);
+        theirs.sort_by(f64::total_cmp);
+        for (x, y) in ours.iter().zip(&theirs) {
+            assert!((x - y).abs() < 1e-13, "{ours:?} {theirs:?}");
+        }
+    }
+
+    #[test]
+    fn jacobi_handles_diagonal_and_repeated() {
+        let (w, v) = symmetric_eigen3(&Matrix3::from_diagonal_element(3.0)).unwrap();
+        assert_eq!(w, Vector3::repeat(3.0));
+        assert_eq!(v, Matrix3::identity());
+        assert!(symmetric_eigen3(&Matrix3::from_element(f64::NAN)).is_none());
+    }
+
+    #[test]
+    fn weakest_direction_matches_the_svd() {
+        let mut j = Matrix6::from_fn(|r, c| ((r * 7 + c * 3) % 11) as f64 / 11.0);
+        j += Matrix6::identity();
+        // Make one direction weak.
+        let svd = j.svd(true, true);
+        let mut s = svd.singular_values;
+        s[5] = 1e-4;
+        let j = svd.u.unwrap() * Matrix6::from_diagonal(&s) * svd.v_t.unwrap();
+        let ours = weakest_direction6(&j).unwrap();
+        let svd = j.svd(false, true);
+        let (k, _) = svd
+            .singular_values
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap();
+        let theirs = svd.v_t.unwrap().row(k).transpose();
+        assert!(ours.dot(&theirs).abs() > 1.0 - 1e-12, "{ours} {theirs}");
+        assert!(weakest_direction6(&Matrix6::zeros()).is_none());
+    }
+}
