@@ -66,7 +66,7 @@ impl Cell {
             .events
             .iter()
             .filter_map(|e| match e {
-                Event::Rewritten(c) => Some(c.new_rax.clone().map(|t| t.parse().unwrap())),
+                Event::Rewritten(c) => Some(std::array::from_fn(|k| c.new_rax[k].parse().unwrap())),
                 Event::Finding(_) => None,
             })
             .collect();

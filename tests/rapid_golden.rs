@@ -146,7 +146,7 @@ fn rescanning_the_samples_finds_the_compensated_values() {
                     "{path:?} line {}: rax_{} {} vs {}",
                     a.line,
                     k + 1,
-                    a.rax_text[k],
+                    &a.rax_text[k],
                     want.q_deg[k]
                 );
             }
@@ -163,7 +163,7 @@ fn the_string_and_comment_sample_rewrites_only_the_real_move() {
         panic!("no change: {:?}", out.events);
     };
     assert_eq!(c.line, 7);
-    assert_eq!(c.old_rax[0], "10");
+    assert_eq!(&c.old_rax[0], "10");
     let text = String::from_utf8(out.output).unwrap();
     assert!(text.contains("MoveAbsJ [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]] \"\"is\"\""));
     assert!(text.contains("!MoveAbsJ [[10,20,30,40,50,60],"));

@@ -69,7 +69,7 @@ fn rescanning_the_output_finds_the_compensated_values() {
                     "{name} line {}: rax_{} = {}, compensation {:.6}",
                     a.line,
                     k + 1,
-                    a.rax_text[k],
+                    &a.rax_text[k],
                     want.q_deg[k]
                 );
             }

@@ -109,9 +109,9 @@ fn stress_program_numbers_agree_with_the_independent_rewrite_within_rounding() {
                 "line {}: rax_{} = {} is not the compensation {:.6} of {}",
                 m.line,
                 k + 1,
-                m.rax_text[k],
+                &m.rax_text[k],
                 want[k],
-                o.rax_text[k]
+                &o.rax_text[k]
             );
             // Theirs: the compensation of an input that the text rounds to.
             assert!(
@@ -119,7 +119,7 @@ fn stress_program_numbers_agree_with_the_independent_rewrite_within_rounding() {
                 "line {}: rax_{} expected {} is not a compensation ({:.6})",
                 t.line,
                 k + 1,
-                t.rax_text[k],
+                &t.rax_text[k],
                 back[k]
             );
             let box_deg = half_unit(&o.rax_text[k]);
@@ -128,9 +128,9 @@ fn stress_program_numbers_agree_with_the_independent_rewrite_within_rounding() {
                 "line {}: rax_{} expected {} implies the input {:.6}, outside {} ± {box_deg}",
                 t.line,
                 k + 1,
-                t.rax_text[k],
+                &t.rax_text[k],
                 implied[k],
-                o.rax_text[k]
+                &o.rax_text[k]
             );
             let d = (m.rax_deg[k] - t.rax_deg[k]).abs();
             if d <= TOLERANCE_DEG {

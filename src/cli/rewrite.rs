@@ -258,8 +258,8 @@ fn write_report(path: &Path, events: &[Event]) -> Result<()> {
                     c.column.to_string(),
                     c.name.clone().unwrap_or_default(),
                 ]);
-                row.extend(c.old_rax.iter().cloned());
-                row.extend(c.new_rax.iter().cloned());
+                row.extend(c.old_rax.iter().map(str::to_owned));
+                row.extend(c.new_rax.iter().map(str::to_owned));
                 row.extend([
                     format!("{:.3e}", c.residual_mm),
                     format!("{:.3e}", c.orientation_residual_rad),

@@ -10,6 +10,7 @@ use std::sync::Mutex;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use crate::compensate::Mode;
+use crate::rapid::AxisTexts;
 
 /// One rewritten target.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -27,9 +28,9 @@ pub struct AuditRecord<'a> {
     /// The target's name for a declaration, none for an inline target.
     pub name: Option<&'a str>,
     /// The six joint values as the sender wrote them, degrees.
-    pub old_rax: &'a [String; 6],
+    pub old_rax: &'a AxisTexts,
     /// The six joint values forwarded, degrees.
-    pub new_rax: &'a [String; 6],
+    pub new_rax: &'a AxisTexts,
     /// Predicted distance of the measured point from nominal after compensation, mm.
     pub residual_mm: f64,
     /// Predicted flange orientation error after compensation, rad.
@@ -118,8 +119,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("audit.jsonl");
         let log = AuditLog::open(&path).unwrap();
-        let old = ["1", "2", "3", "4", "5", "6"].map(String::from);
-        let new = ["1.0001", "2", "3", "4", "5", "6.0002"].map(String::from);
+        let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
+        let new = AxisTexts::from_strs(&["1.0001", "2", "3", "4", "5", "6.0002"]);
         let rec = AuditRecord {
             time: rfc3339_utc(SystemTime::now()),
             session: 3,

@@ -13,21 +13,75 @@ pub const MAX_DECIMALS: usize = NUM_SIGNIFICANT_DIGITS;
 /// Largest scaled value printed by integer arithmetic (exact in an `f64`).
 const MAX_SCALED: f64 = 9_007_199_254_740_992.0;
 
-/// `|value_deg|` scaled to an integer at the printed decimals, and those decimals; `None`
-/// for values that are not finite or too large to print that way.
-fn fixed(value_deg: f64, decimals: usize) -> Option<(u64, usize)> {
-    let mag = value_deg.abs();
-    let mut d = decimals.min(MAX_DECIMALS);
-    loop {
-        let scaled = (mag * 10f64.powi(d as i32)).round();
-        if scaled.is_nan() || scaled >= MAX_SCALED {
-            return None;
+/// Powers of ten that an `f64` holds exactly, `POW10[k] = 10^k`.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// A value as it will be printed: its magnitude scaled to an integer at the decimals that
+/// will really be printed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Printed {
+    /// `round(|value| · 10^decimals)`.
+    scaled: u64,
+    /// Decimals printed.
+    decimals: usize,
+    /// Whether a `-` is printed (never for a value that prints as zero).
+    negative: bool,
+}
+
+impl Printed {
+    /// How `value_deg` prints at `decimals` decimals (fewer where the integer part leaves
+    /// room for fewer within [`NUM_SIGNIFICANT_DIGITS`]); `None` for values that are not
+    /// finite or too large to print that way.
+    pub(crate) fn of(value_deg: f64, decimals: usize) -> Option<Printed> {
+        let mag = value_deg.abs();
+        let mut d = decimals.min(MAX_DECIMALS);
+        loop {
+            let scaled = (mag * POW10[d]).round();
+            if scaled.is_nan() || scaled >= MAX_SCALED {
+                return None;
+            }
+            let n = scaled as u64;
+            if d == 0 || digits(n) <= NUM_SIGNIFICANT_DIGITS {
+                return Some(Printed {
+                    scaled: n,
+                    decimals: d,
+                    negative: value_deg.is_sign_negative() && n > 0,
+                });
+            }
+            d -= 1;
         }
-        let n = scaled as u64;
-        if d == 0 || digits(n) <= NUM_SIGNIFICANT_DIGITS {
-            return Some((n, d));
+    }
+
+    /// Half a unit of the last printed decimal, degrees.
+    pub(crate) fn half_unit_deg(&self) -> f64 {
+        0.5 / POW10[self.decimals]
+    }
+
+    /// Appends the text to `out`.
+    pub(crate) fn write_to(&self, out: &mut String) {
+        let d = self.decimals;
+        // Digits, least significant first, with at least `d + 1` of them (`0.0012`).
+        let mut rev = [0u8; 24];
+        let mut len = 0;
+        let mut m = self.scaled;
+        while len < rev.len() && (m > 0 || len <= d) {
+            rev[len] = b'0' + (m % 10) as u8;
+            m /= 10;
+            len += 1;
         }
-        d -= 1;
+        out.reserve(len + 2);
+        if self.negative {
+            out.push('-');
+        }
+        for (i, &c) in rev[..len].iter().enumerate().rev() {
+            out.push(char::from(c));
+            if i == d && d > 0 {
+                out.push('.');
+            }
+        }
     }
 }
 
@@ -44,43 +98,35 @@ fn digits(mut n: u64) -> usize {
 /// `value_deg` printed with `decimals` decimals, or fewer where the integer part leaves
 /// room for fewer within [`NUM_SIGNIFICANT_DIGITS`]; no `+`, and never `-0.0000`.
 pub fn format_deg(value_deg: f64, decimals: usize) -> String {
-    let Some((n, d)) = fixed(value_deg, decimals) else {
-        // Not a joint value; print it plainly rather than fail.
-        return format!("{value_deg}");
-    };
-    // Digits of `n`, least significant first, with at least `d + 1` of them (`0.0012`).
-    let mut rev = [0u8; 24];
-    let mut len = 0;
-    let mut m = n;
-    while len < rev.len() && (m > 0 || len <= d) {
-        rev[len] = b'0' + (m % 10) as u8;
-        m /= 10;
-        len += 1;
-    }
-    let mut text = String::with_capacity(len + 2);
-    if value_deg.is_sign_negative() && n > 0 {
-        text.push('-');
-    }
-    for (i, &c) in rev[..len].iter().enumerate().rev() {
-        text.push(char::from(c));
-        if i == d && d > 0 {
-            text.push('.');
-        }
-    }
+    let mut text = String::new();
+    write_deg(value_deg, decimals, &mut text);
     text
+}
+
+/// [`format_deg`], appended to `out`.
+pub(crate) fn write_deg(value_deg: f64, decimals: usize, out: &mut String) {
+    match Printed::of(value_deg, decimals) {
+        Some(p) => p.write_to(out),
+        // Not a joint value; print it plainly rather than fail.
+        None => out.push_str(&value_deg.to_string()),
+    }
 }
 
 /// The decimals [`format_deg`] really prints for `value_deg`.
 pub fn printed_decimals(value_deg: f64, decimals: usize) -> usize {
-    fixed(value_deg, decimals).map(|(_, d)| d).unwrap_or(0)
+    Printed::of(value_deg, decimals)
+        .map(|p| p.decimals)
+        .unwrap_or(0)
 }
 
 /// Half a unit of the last printed decimal of `value_deg`, degrees: a number whose
 /// compensated value moves by less keeps its original text, which is then as close to the
 /// compensated value as any print would be.
 pub fn keep_tolerance_deg(value_deg: f64, decimals: usize) -> f64 {
-    let d = printed_decimals(value_deg, decimals) as i32;
-    0.5 * 10f64.powi(-d)
+    match Printed::of(value_deg, decimals) {
+        Some(p) => p.half_unit_deg(),
+        None => 0.5,
+    }
 }
 
 /// Digits of a plain decimal print (`123.4500` → 7), leading zeros not counted.

@@ -3,6 +3,7 @@
 //! and arrays of them (`[[[…],[…]],[[…],[…]]]`, nested for each dimension).
 
 use super::lexer::{TokKind, Token};
+use super::number::parse_number;
 
 /// A signed number literal of a target.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -197,14 +198,11 @@ fn parse_signed(cur: &mut Cursor<'_>, what: &dyn Fn() -> String) -> Result<NumLi
     };
     cur.bump();
     let text = cur.text_of(&tok);
-    let value = std::str::from_utf8(text)
-        .ok()
-        .and_then(|s| s.parse::<f64>().ok())
-        .ok_or_else(|| ParseFail {
-            line: tok.line,
-            col: tok.col,
-            message: format!("`{}` is not a number", String::from_utf8_lossy(text)),
-        })?;
+    let value = parse_number(text).ok_or_else(|| ParseFail {
+        line: tok.line,
+        col: tok.col,
+        message: format!("`{}` is not a number", String::from_utf8_lossy(text)),
+    })?;
     Ok(NumLit {
         start: first.start,
         end: tok.end,

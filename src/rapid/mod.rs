@@ -96,6 +96,7 @@
 //! parameter, by `CallByVar`, or in another task is not seen; `ALIAS` types of
 //! `jointtarget` are not followed (a target declared with one is then an undeclared name).
 
+mod axis_texts;
 pub mod error;
 pub mod finding;
 pub mod format;
@@ -103,10 +104,12 @@ mod jointtarget;
 mod keyword;
 mod lexer;
 mod names;
+mod number;
 pub mod rewriter;
 pub mod scan;
 mod statement;
 
+pub use axis_texts::AxisTexts;
 pub use error::{RewriteError, RewriteErrorKind};
 pub use finding::{Finding, FindingKind, Policy};
 pub use format::{

@@ -4,6 +4,7 @@
 
 use crate::compensate::Compensator;
 
+use super::axis_texts::AxisTexts;
 use super::error::{RewriteError, RewriteErrorKind};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
@@ -60,10 +61,10 @@ pub struct Change {
     /// The declared name (`jHome`, `jPath{3}`), `None` for an inline MoveAbsJ target.
     pub name: Option<String>,
     /// The original text of `rax_1..rax_6` (degrees).
-    pub old_rax: [String; 6],
+    pub old_rax: AxisTexts,
     /// The text written instead (unchanged where the value moved by less than half a unit
     /// of the last printed decimal).
-    pub new_rax: [String; 6],
+    pub new_rax: AxisTexts,
     /// Predicted distance of the measured point from its nominal position, mm.
     pub residual_mm: f64,
     /// Predicted angle between the actual and nominal flange orientation, rad.

@@ -4,6 +4,7 @@
 
 use crate::compensate::Compensator;
 
+use super::axis_texts::AxisTexts;
 use super::error::RewriteError;
 use super::finding::{Finding, Policy};
 use super::rewriter::{Event, RewriteOptions, StreamRewriter};
@@ -60,13 +61,13 @@ pub struct ScannedTarget {
     /// Whether it is a declaration's value (else an inline MoveAbsJ target).
     pub declaration: bool,
     /// The text of `rax_1..rax_6`, sign included.
-    pub rax_text: [String; 6],
+    pub rax_text: AxisTexts,
     /// Their values, degrees.
     pub rax_deg: [f64; 6],
     /// Their byte spans in the input, `[start, end)`.
     pub rax_spans: [(u64, u64); 6],
     /// The text of `eax_a..eax_f`.
-    pub eax_text: [String; 6],
+    pub eax_text: AxisTexts,
 }
 
 /// The result of [`scan_targets`].

@@ -5,10 +5,11 @@
 
 use crate::compensate::Compensator;
 
+use super::axis_texts::AxisTexts;
 use super::error::{RewriteError, RewriteErrorKind};
 use super::finding::{Finding, FindingKind, Policy};
-use super::format::{format_deg, keep_tolerance_deg};
-use super::jointtarget::{parse_literal, parse_value, Cursor, JointLiteral, ParseFail};
+use super::format::{write_deg, Printed};
+use super::jointtarget::{parse_literal, parse_value, Cursor, JointLiteral, NumLit, ParseFail};
 use super::lexer::{TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::rewriter::{Change, Event, RewriteOptions};
@@ -115,16 +116,19 @@ fn compensate_literal(
     plan: &mut Plan,
 ) -> Result<(), RewriteError> {
     let q_deg = lit.rax.map(|n| n.value);
-    let text = |s: u64, e: u64| {
-        let a = (s - cur.origin) as usize;
-        let b = (e - cur.origin) as usize;
-        let bytes = cur.text.get(a..b).unwrap_or(&[]);
-        match std::str::from_utf8(bytes) {
-            Ok(t) => t.to_owned(),
-            Err(_) => String::from_utf8_lossy(bytes).into_owned(),
-        }
+    let bytes = |n: &NumLit| {
+        let a = (n.start - cur.origin) as usize;
+        let b = (n.end - cur.origin) as usize;
+        cur.text.get(a..b).unwrap_or(&[])
     };
-    let old_rax: [String; 6] = std::array::from_fn(|k| text(lit.rax[k].start, lit.rax[k].end));
+    let texts = |nums: &[NumLit; 6]| {
+        let mut t = AxisTexts::with_capacity(nums.iter().map(|n| (n.end - n.start) as usize).sum());
+        for n in nums {
+            t.push_bytes(bytes(n));
+        }
+        t
+    };
+    let old_rax = texts(&lit.rax);
     let Some(comp) = ctx.comp else {
         plan.scanned.push(ScannedTarget {
             line: lit.line,
@@ -134,7 +138,7 @@ fn compensate_literal(
             rax_text: old_rax,
             rax_deg: q_deg,
             rax_spans: lit.rax.map(|n| (n.start, n.end)),
-            eax_text: std::array::from_fn(|k| text(lit.eax[k].start, lit.eax[k].end)),
+            eax_text: texts(&lit.eax),
         });
         return Ok(());
     };
@@ -144,19 +148,27 @@ fn compensate_literal(
         kind: RewriteErrorKind::Refused(r),
     })?;
     let decimals = ctx.options.decimals;
-    let mut new_rax = old_rax.clone();
+    let mut new_rax = AxisTexts::with_capacity(old_rax.iter().map(|t| t.len() + 4).sum());
     for k in 0..6 {
         let v = c.q_deg[k];
-        if (v - q_deg[k]).abs() < keep_tolerance_deg(v, decimals) {
-            continue; // the original text is as close to `v` as any print would be
+        let old = &old_rax[k];
+        let a = plan.text.len();
+        match Printed::of(v, decimals) {
+            // The original text is as close to `v` as any print would be.
+            Some(p) if (v - q_deg[k]).abs() < p.half_unit_deg() => {
+                new_rax.push(old);
+                continue;
+            }
+            Some(p) => p.write_to(&mut plan.text),
+            None => write_deg(v, decimals, &mut plan.text),
         }
-        let printed = format_deg(v, decimals);
-        if printed != old_rax[k] {
-            let a = plan.text.len();
-            plan.text.push_str(&printed);
+        let printed = plan.text.get(a..).unwrap_or("");
+        new_rax.push(printed);
+        if printed == old {
+            plan.text.truncate(a);
+        } else {
             plan.replacements
                 .push((lit.rax[k].start, lit.rax[k].end, a, plan.text.len()));
-            new_rax[k] = printed;
         }
     }
     plan.events.push(Event::Rewritten(Change {

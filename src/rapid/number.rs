@@ -1,0 +1,154 @@
+//! The value of a RAPID number literal (`10`, `-` apart, `.5`, `5.`, `12.345`, `9E9`,
+//! `-245E-2`), correctly rounded like `str::parse::<f64>`, with a fast path for the short
+//! literals joint targets are made of.
+
+/// Powers of ten that an `f64` holds exactly, `POW10[k] = 10^k`.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+/// Most significant digits the fast path takes: below 2^53, so the mantissa is exact.
+const FAST_DIGITS: usize = 15;
+
+/// The value of the unsigned literal `text`, or `None` if it is not a number.
+pub(crate) fn parse_number(text: &[u8]) -> Option<f64> {
+    fast(text).or_else(|| std::str::from_utf8(text).ok()?.parse().ok())
+}
+
+/// `digits[.digits][(E|e)[±]digits]` with at most [`FAST_DIGITS`] digits and a power of
+/// ten within ±22 of them: the mantissa and the power are exact, so one multiplication or
+/// division rounds correctly (Clinger's fast path). `None` sends the text to the standard
+/// parser.
+fn fast(text: &[u8]) -> Option<f64> {
+    let mut mantissa: u64 = 0;
+    let mut digits = 0usize;
+    let mut frac = 0i32;
+    let mut i = 0;
+    let mut seen_dot = false;
+    while let Some(&c) = text.get(i) {
+        match c {
+            b'0'..=b'9' => {
+                if mantissa > 0 || c != b'0' {
+                    digits += 1;
+                }
+                mantissa = mantissa * 10 + u64::from(c - b'0');
+                if seen_dot {
+                    frac += 1;
+                }
+                if digits > FAST_DIGITS {
+                    return None;
+                }
+            }
+            b'.' if !seen_dot => seen_dot = true,
+            b'e' | b'E' => break,
+            _ => return None,
+        }
+        i += 1;
+    }
+    if i == 0 || (i == 1 && seen_dot) {
+        return None;
+    }
+    let mut exp = 0i32;
+    if i < text.len() {
+        i += 1;
+        let negative = match text.get(i) {
+            Some(b'-') => {
+                i += 1;
+                true
+            }
+            Some(b'+') => {
+                i += 1;
+                false
+            }
+            _ => false,
+        };
+        let start = i;
+        while let Some(&c) = text.get(i) {
+            if !c.is_ascii_digit() || exp > 1000 {
+                return None;
+            }
+            exp = exp * 10 + i32::from(c - b'0');
+            i += 1;
+        }
+        if i == start {
+            return None;
+        }
+        if negative {
+            exp = -exp;
+        }
+    }
+    let m = mantissa as f64;
+    let k = exp - frac;
+    match usize::try_from(k.unsigned_abs()) {
+        Ok(a) if a < POW10.len() => Some(if k >= 0 { m * POW10[a] } else { m / POW10[a] }),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn literals_of_real_programs() {
+        for t in [
+            "0",
+            "10",
+            "9E9",
+            "9E+09",
+            "9e9",
+            "9E+9",
+            "-0",
+            "0.5",
+            ".5",
+            "5.",
+            "12.345",
+            "245E-2",
+            "1.5E-3",
+            "146.217",
+            "0.0000001",
+            "123456789012345",
+            "1234567890123456",
+            "1E22",
+            "1E23",
+            "1E-22",
+            "1E-23",
+            "3.14159265358979323846",
+            "00012.5000",
+        ] {
+            let want: Option<f64> = t.parse().ok();
+            assert_eq!(parse_number(t.as_bytes()), want, "{t}");
+        }
+        for t in ["", ".", "E5", "5E", "5E+", "1.2.3", "1x", "--1", "9E9999"] {
+            let want: Option<f64> = t.parse().ok().filter(|v: &f64| v.is_finite());
+            assert_eq!(
+                parse_number(t.as_bytes()).filter(|v| v.is_finite()),
+                want,
+                "{t}"
+            );
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn equals_the_standard_parser(int in 0u64..1_000_000, frac in proptest::option::of(0u64..100_000_000), exp in proptest::option::of(-30i32..30)) {
+            let mut t = int.to_string();
+            if let Some(f) = frac {
+                t.push('.');
+                t.push_str(&f.to_string());
+            }
+            if let Some(e) = exp {
+                t.push_str(&format!("E{e}"));
+            }
+            let want: f64 = t.parse().unwrap();
+            prop_assert_eq!(parse_number(t.as_bytes()), Some(want), "{}", t);
+        }
+
+        #[test]
+        fn random_printed_values_read_back(v in -400.0f64..400.0, d in 0usize..9) {
+            let t = format!("{:.*}", d, v.abs());
+            prop_assert_eq!(parse_number(t.as_bytes()), Some(t.parse::<f64>().unwrap()));
+        }
+    }
+}
