@@ -1,7 +1,8 @@
 //! Small dense linear algebra the compensation needs per target, where nalgebra's general
-//! decompositions cost more than the kinematics: the eigen-decomposition of a symmetric
-//! 3×3 matrix (cyclic Jacobi rotations) and the weakest direction of a 6×6 matrix
-//! (power iteration on the inverse of its normal matrix).
+//! decompositions cost more than the kinematics: the LU factors of a 6×6 matrix for
+//! repeated solves, the eigen-decomposition of a symmetric 3×3 matrix (cyclic Jacobi
+//! rotations) and the weakest direction of a 6×6 matrix (power iteration on the inverse
+//! of its normal matrix).
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
@@ -9,6 +10,91 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 const MAX_SWEEPS: usize = 30;
 /// Power iterations before taking the current direction.
 const MAX_POWER_ITERATIONS: usize = 200;
+
+/// The LU factors of a 6×6 matrix with partial (row) pivoting.
+#[derive(Clone, Copy, Debug)]
+pub struct Lu6 {
+    /// Row-major: `L` below the diagonal (unit diagonal implied), `U` on and above it.
+    lu: [[f64; 6]; 6],
+    /// `1 / U[k][k]`.
+    inv_diag: [f64; 6],
+    /// Row `k` of the factors is row `perm[k]` of the matrix.
+    perm: [usize; 6],
+}
+
+impl Lu6 {
+    /// Factors `a`; `None` if it is singular (a zero pivot) or not finite.
+    pub fn new(a: &Matrix6<f64>) -> Option<Lu6> {
+        let mut lu = [[0.0; 6]; 6];
+        for (r, row) in lu.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = a[(r, c)];
+            }
+        }
+        let mut perm = [0, 1, 2, 3, 4, 5];
+        let mut inv_diag = [0.0; 6];
+        for k in 0..6 {
+            let mut p = k;
+            for r in k + 1..6 {
+                if lu[r][k].abs() > lu[p][k].abs() {
+                    p = r;
+                }
+            }
+            let pivot = lu[p][k];
+            if pivot == 0.0 || !pivot.is_finite() {
+                return None;
+            }
+            lu.swap(k, p);
+            perm.swap(k, p);
+            let inv = 1.0 / pivot;
+            inv_diag[k] = inv;
+            let top = lu[k];
+            for row in lu.iter_mut().skip(k + 1) {
+                let f = row[k] * inv;
+                row[k] = f;
+                for c in k + 1..6 {
+                    row[c] -= f * top[c];
+                }
+            }
+        }
+        if !lu.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        Some(Lu6 { lu, inv_diag, perm })
+    }
+
+    /// The solution `x` of `a x = b`.
+    pub fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        let mut y = [0.0; 6];
+        for r in 0..6 {
+            let mut v = b[self.perm[r]];
+            for c in 0..r {
+                v -= self.lu[r][c] * y[c];
+            }
+            y[r] = v;
+        }
+        let mut x = Vector6::zeros();
+        for r in (0..6).rev() {
+            let mut v = y[r];
+            for c in r + 1..6 {
+                v -= self.lu[r][c] * x[c];
+            }
+            x[r] = v * self.inv_diag[r];
+        }
+        x
+    }
+
+    /// `a⁻¹`.
+    pub fn inverse(&self) -> Matrix6<f64> {
+        let mut inv = Matrix6::zeros();
+        for c in 0..6 {
+            let mut e = Vector6::zeros();
+            e[c] = 1.0;
+            inv.set_column(c, &self.solve(&e));
+        }
+        inv
+    }
+}
 
 /// Eigenvalues (unsorted) and unit eigenvectors (the columns, in the same order) of the
 /// symmetric matrix `a`; `None` if it is not finite or the rotations did not settle.
@@ -59,7 +145,7 @@ pub fn symmetric_eigen3(a: &Matrix3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)
 /// the dominant eigenvector of `(jᵀj)⁻¹ = j⁻¹ j⁻ᵀ`. `None` if `j` cannot be inverted; the
 /// caller then needs a full SVD.
 pub fn weakest_direction6(j: &Matrix6<f64>) -> Option<Vector6<f64>> {
-    let inv = j.try_inverse()?;
+    let inv = Lu6::new(j)?.inverse();
     let a = inv * inv.transpose();
     if !a.iter().all(|v| v.is_finite()) {
         return None;
@@ -82,6 +168,23 @@ pub fn weakest_direction6(j: &Matrix6<f64>) -> Option<Vector6<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lu6_solves_like_nalgebra() {
+        let mut a = Matrix6::from_fn(|r, c| ((r * 5 + c * 7) % 13) as f64 / 13.0 - 0.4);
+        a += Matrix6::identity() * 2.0;
+        a[(0, 0)] = 0.0; // forces a row exchange
+        let b = Vector6::new(1.0, -2.0, 0.5, 3.0, 1e-3, 7.0);
+        let ours = Lu6::new(&a).unwrap();
+        let theirs = a.lu().solve(&b).unwrap();
+        assert!((ours.solve(&b) - theirs).amax() < 1e-12 * theirs.amax());
+        assert!((a * ours.inverse() - Matrix6::identity()).amax() < 1e-12);
+        assert!(Lu6::new(&Matrix6::zeros()).is_none());
+        let mut zero_column = a;
+        zero_column.set_column(3, &Vector6::zeros());
+        assert!(Lu6::new(&zero_column).is_none());
+        assert!(Lu6::new(&Matrix6::from_element(f64::NAN)).is_none());
+    }
 
     #[test]
     fn jacobi_matches_the_definition() {

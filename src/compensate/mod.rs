@@ -398,7 +398,8 @@ impl Compensator {
         let target_point = target.transform_point(&tool);
         let mut x = *q;
         let (mut f, j) = *start;
-        let mut lu = j.lu();
+        // Factored only once a step is needed: a target already in place needs none.
+        let mut lu: Option<linalg::Lu6> = None;
         let mut last = f64::INFINITY;
         for it in 0..=self.settings.max_iterations {
             let e_p = target.pos - f.pos;
@@ -416,16 +417,15 @@ impl Compensator {
                 break;
             }
             let size = e_p.norm() + e_o.norm() * ORIENTATION_LEVER_MM;
-            if size > 0.1 * last && it > 0 {
-                lu = self
-                    .actual
-                    .flange_and_jacobian_trig(&self.at(&x, tq))
-                    .1
-                    .lu();
-            }
+            let factors = match lu {
+                Some(f) if size <= 0.1 * last => f,
+                _ if it == 0 => linalg::Lu6::new(&j)?,
+                _ => linalg::Lu6::new(&self.actual.flange_and_jacobian_trig(&self.at(&x, tq)).1)?,
+            };
+            lu = Some(factors);
             last = size;
             let e = Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
-            let dx = lu.solve(&e)?;
+            let dx = factors.solve(&e);
             if !dx.iter().all(|v| v.is_finite()) || dx.amax() > 0.5 {
                 return None;
             }

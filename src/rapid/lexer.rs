@@ -172,6 +172,7 @@ impl Lexer {
 
     /// The next complete token from `buf` (whose first byte has absolute offset `origin`),
     /// or `None` when `buf` is used up. With `eof`, a token in progress is completed.
+    #[inline(always)]
     pub fn next(&mut self, buf: &[u8], origin: u64, eof: bool) -> Option<Token> {
         loop {
             let i = (self.pos - origin) as usize;
@@ -200,11 +201,31 @@ impl Lexer {
                     }
                     b'a'..=b'z' | b'A'..=b'Z' | b'_' => {
                         self.begin(State::Ident);
-                        self.bump(b);
+                        // Fast path: the whole name is in the buffer (ASCII: one column a
+                        // byte). Otherwise the state machine takes it byte by byte.
+                        match buf[i..]
+                            .iter()
+                            .position(|c| !(c.is_ascii_alphanumeric() || *c == b'_'))
+                        {
+                            Some(n) => {
+                                self.pos += n as u64;
+                                self.col += n as u64;
+                                return Some(self.token(TokKind::Ident));
+                            }
+                            None => self.bump(b),
+                        }
                     }
                     b'0'..=b'9' => {
                         self.begin(State::Num(NumPart::Int));
-                        self.bump(b);
+                        // Fast path as for names: a number that ends inside the buffer.
+                        match complete_number(&buf[i..]) {
+                            Some((n, ok)) => {
+                                self.pos += n as u64;
+                                self.col += n as u64;
+                                return Some(self.token(TokKind::Number { ok }));
+                            }
+                            None => self.bump(b),
+                        }
                     }
                     b'.' => {
                         self.begin(State::LeadDot);
@@ -351,6 +372,25 @@ impl Lexer {
             State::Colon => Some(self.token(TokKind::Punct(b':'))),
         }
     }
+}
+
+/// The length of the number literal at the start of `bytes` (which starts with a digit)
+/// and whether it is complete (not `9E`, `9E+`), by the same grammar as the state machine;
+/// `None` if it may continue past the end of `bytes`.
+fn complete_number(bytes: &[u8]) -> Option<(usize, bool)> {
+    let mut part = NumPart::Int;
+    for (n, &b) in bytes.iter().enumerate() {
+        part = match (part, b) {
+            (NumPart::Int, b'0'..=b'9') => NumPart::Int,
+            (NumPart::Int, b'.') => NumPart::Dot,
+            (NumPart::Dot | NumPart::Frac, b'0'..=b'9') => NumPart::Frac,
+            (NumPart::Int | NumPart::Dot | NumPart::Frac, b'e' | b'E') => NumPart::E,
+            (NumPart::E, b'+' | b'-') => NumPart::ESign,
+            (NumPart::E | NumPart::ESign | NumPart::Exp, b'0'..=b'9') => NumPart::Exp,
+            _ => return Some((n, !matches!(part, NumPart::E | NumPart::ESign))),
+        };
+    }
+    None
 }
 
 #[cfg(test)]

@@ -116,15 +116,21 @@ fn compensate_literal(
     plan: &mut Plan,
 ) -> Result<(), RewriteError> {
     let q_deg = lit.rax.map(|n| n.value);
-    let bytes = |n: &NumLit| {
-        let a = (n.start - cur.origin) as usize;
-        let b = (n.end - cur.origin) as usize;
+    let bytes = |a: u64, b: u64| {
+        let a = (a - cur.origin) as usize;
+        let b = (b - cur.origin) as usize;
         cur.text.get(a..b).unwrap_or(&[])
     };
+    // The literal's text is checked for UTF-8 once; its numbers are slices of it.
+    let first = lit.rax[0].start;
+    let whole = std::str::from_utf8(bytes(first, lit.eax[5].end)).ok();
     let texts = |nums: &[NumLit; 6]| {
         let mut t = AxisTexts::with_capacity(nums.iter().map(|n| (n.end - n.start) as usize).sum());
         for n in nums {
-            t.push_bytes(bytes(n));
+            match whole.and_then(|w| w.get((n.start - first) as usize..(n.end - first) as usize)) {
+                Some(text) => t.push(text),
+                None => t.push_bytes(bytes(n.start, n.end)),
+            }
         }
         t
     };
