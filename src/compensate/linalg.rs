@@ -141,11 +141,10 @@ pub fn symmetric_eigen3(a: &Matrix3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)
     None
 }
 
-/// The unit right-singular vector of the smallest singular value of the invertible `j`:
-/// the dominant eigenvector of `(jᵀj)⁻¹ = j⁻¹ j⁻ᵀ`. `None` if `j` cannot be inverted; the
-/// caller then needs a full SVD.
-pub fn weakest_direction6(j: &Matrix6<f64>) -> Option<Vector6<f64>> {
-    let inv = Lu6::new(j)?.inverse();
+/// The unit right-singular vector of the smallest singular value of the matrix whose
+/// inverse is `inv`: the dominant eigenvector of `(jᵀj)⁻¹ = j⁻¹ j⁻ᵀ`. `None` if it is not
+/// finite; the caller then needs a full SVD.
+pub fn weakest_direction_of_inverse6(inv: &Matrix6<f64>) -> Option<Vector6<f64>> {
     let a = inv * inv.transpose();
     if !a.iter().all(|v| v.is_finite()) {
         return None;
@@ -222,7 +221,7 @@ mod tests {
         let mut s = svd.singular_values;
         s[5] = 1e-4;
         let j = svd.u.unwrap() * Matrix6::from_diagonal(&s) * svd.v_t.unwrap();
-        let ours = weakest_direction6(&j).unwrap();
+        let ours = weakest_direction_of_inverse6(&Lu6::new(&j).unwrap().inverse()).unwrap();
         let svd = j.svd(false, true);
         let (k, _) = svd
             .singular_values
@@ -232,6 +231,6 @@ mod tests {
             .unwrap();
         let theirs = svd.v_t.unwrap().row(k).transpose();
         assert!(ours.dot(&theirs).abs() > 1.0 - 1e-12, "{ours} {theirs}");
-        assert!(weakest_direction6(&Matrix6::zeros()).is_none());
+        assert!(weakest_direction_of_inverse6(&Matrix6::from_element(f64::NAN)).is_none());
     }
 }

@@ -33,6 +33,10 @@ pub const DEFAULT_MAX_ITERATIONS: u32 = 50;
 /// Lever arm that converts an orientation error (rad) into a comparable length (mm) for the
 /// pose-mode convergence test: 1 µrad at 1 m is 1 µm.
 const ORIENTATION_LEVER_MM: f64 = 1000.0;
+/// The first Newton step lands within a fraction of a per cent of the solution (the
+/// corrections are small): once an iterate is this many times the allowed correction from
+/// the commanded joints, the solution will not fit either.
+const GIVE_UP_FACTOR: f64 = 1.1;
 /// The wrist-singular fallback stops when its next step would be smaller than this (rad).
 const SINGULAR_STEP_DONE_RAD: f64 = 1e-10;
 /// Share of the weakest joint-space direction's squared norm on joints 4–6 above which a
@@ -314,16 +318,17 @@ impl Compensator {
             Mode::Position => self.position_solve(&q, &tq, &target_point),
             Mode::Pose => {
                 let start = self.actual.flange_and_jacobian_trig(&tq);
-                match self.pose_solve(&q, &tq, &target, &start, true) {
+                let lu = linalg::Lu6::new(&start.1);
+                match self.pose_solve(&q, &tq, &target, &start, lu.as_ref(), true) {
                     Some(s) if self.within_correction(&q, &s.q) => s,
                     // Only a wrist singularity may trade orientation for position. At a
                     // shoulder or elbow singularity the full Newton result (too large) or its
                     // failure is kept, and the checks refuse it.
-                    _ if self.wrist_singular(&start.1) => {
+                    _ if self.wrist_singular(&start.1, lu.as_ref()) => {
                         self.singular_fallback(&q, &tq, &target, &target_point)
                     }
                     _ => self
-                        .pose_solve(&q, &tq, &target, &start, false)
+                        .pose_solve(&q, &tq, &target, &start, lu.as_ref(), false)
                         .unwrap_or(Solved {
                             q,
                             iterations: self.settings.max_iterations,
@@ -336,9 +341,10 @@ impl Compensator {
         self.check(q_deg, &q, &tq, solved, &target, &target_point)
     }
 
-    /// Whether the weakest direction of the flange Jacobian `j` moves mainly the wrist
-    /// joints 4–6 (a wrist singularity) rather than the arm (shoulder or elbow).
-    fn wrist_singular(&self, j: &Matrix6<f64>) -> bool {
+    /// Whether the weakest direction of the flange Jacobian `j` (with its LU factors, if it
+    /// has them) moves mainly the wrist joints 4–6 (a wrist singularity) rather than the
+    /// arm (shoulder or elbow).
+    fn wrist_singular(&self, j: &Matrix6<f64>, lu: Option<&linalg::Lu6>) -> bool {
         let mut j = *j;
         // Make the rows comparable: translations (mm/rad) over a lever arm, rotations as is.
         for r in 0..3 {
@@ -346,7 +352,18 @@ impl Compensator {
                 j[(r, c)] /= ORIENTATION_LEVER_MM;
             }
         }
-        let v = match linalg::weakest_direction6(&j) {
+        // The scaled matrix's inverse is the unscaled one's with its translation columns
+        // times the lever arm.
+        let inverse = lu.map(|lu| {
+            let mut inv = lu.inverse();
+            for c in 0..3 {
+                for r in 0..6 {
+                    inv[(r, c)] *= ORIENTATION_LEVER_MM;
+                }
+            }
+            inv
+        });
+        let v = match inverse.and_then(|inv| linalg::weakest_direction_of_inverse6(&inv)) {
             Some(v) => v,
             None => {
                 let svd = j.svd(false, true);
@@ -377,32 +394,29 @@ impl Compensator {
     }
 
     /// Newton on the 6×6 flange Jacobian; `None` if it is singular or does not converge.
-    /// The Jacobian and its LU factors are kept while the error shrinks at least tenfold a
-    /// step (the chord method: the corrections are small, so the Jacobian barely changes) and
-    /// refreshed otherwise. It stops when the measured point is within a hundredth of the
-    /// tolerance and the orientation within the same length over [`ORIENTATION_LEVER_MM`];
-    /// [`Compensator::check`] reuses the last frame. With `give_up` it returns `None` as
-    /// soon as the solution is further from `q` than twice the allowed correction: the
-    /// caller only needs to know that it will not fit.
+    /// Each iterate's frame and Jacobian come from one pass of the chain; two steps usually
+    /// suffice (Newton converges quadratically and the corrections are small). It stops when
+    /// the measured point is within a hundredth of the tolerance and the orientation within
+    /// a tenth of it over [`ORIENTATION_LEVER_MM`]; [`Compensator::check`] reuses the last
+    /// frame. With `give_up` it returns `None` as soon as an iterate is further from `q`
+    /// than [`GIVE_UP_FACTOR`] times the allowed correction: the caller only needs to know
+    /// that the solution will not fit.
     fn pose_solve(
         &self,
         q: &JointsRad,
         tq: &JointTrig,
         target: &Frame,
         start: &(Frame, Matrix6<f64>),
+        start_lu: Option<&linalg::Lu6>,
         give_up: bool,
     ) -> Option<Solved> {
         let tol = self.settings.tolerance_mm * 1e-2;
-        let give_up_rad = 2.0 * self.settings.max_correction_deg.to_radians();
+        let give_up_rad = GIVE_UP_FACTOR * self.settings.max_correction_deg.to_radians();
         let tool = self.actual.tool_mm();
         let target_point = target.transform_point(&tool);
         let mut x = *q;
-        let (mut f, j) = *start;
-        // Factored only once a step is needed: a target already in place needs none.
-        let mut lu: Option<linalg::Lu6> = None;
-        let mut last = f64::INFINITY;
+        let (mut f, mut j) = *start;
         for it in 0..=self.settings.max_iterations {
-            let e_p = target.pos - f.pos;
             let e_o = rotation_error(&target.rot, &f.rot);
             let point_err = (f.transform_point(&tool) - target_point).norm();
             if point_err <= tol && e_o.norm() * ORIENTATION_LEVER_MM <= 10.0 * tol {
@@ -416,16 +430,12 @@ impl Compensator {
             if it == self.settings.max_iterations {
                 break;
             }
-            let size = e_p.norm() + e_o.norm() * ORIENTATION_LEVER_MM;
-            let factors = match lu {
-                Some(f) if size <= 0.1 * last => f,
-                _ if it == 0 => linalg::Lu6::new(&j)?,
-                _ => linalg::Lu6::new(&self.actual.flange_and_jacobian_trig(&self.at(&x, tq)).1)?,
-            };
-            lu = Some(factors);
-            last = size;
+            let e_p = target.pos - f.pos;
             let e = Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
-            let dx = factors.solve(&e);
+            let dx = match (it, start_lu) {
+                (0, Some(lu)) => lu.solve(&e),
+                _ => linalg::Lu6::new(&j)?.solve(&e),
+            };
             if !dx.iter().all(|v| v.is_finite()) || dx.amax() > 0.5 {
                 return None;
             }
@@ -435,7 +445,7 @@ impl Compensator {
             if give_up && (0..6).any(|i| (x[i] - q[i]).abs() > give_up_rad) {
                 return None;
             }
-            f = self.actual.flange_frame_trig(&self.at(&x, tq));
+            (f, j) = self.actual.flange_and_jacobian_trig(&self.at(&x, tq));
         }
         None
     }
