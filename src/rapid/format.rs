@@ -10,6 +10,8 @@ pub const MIN_DECIMALS: usize = 1;
 /// Most decimals accepted (a value below 1° then still has at most 7 significant digits).
 pub const MAX_DECIMALS: usize = NUM_SIGNIFICANT_DIGITS;
 
+/// `10^NUM_SIGNIFICANT_DIGITS`: a scaled value below it has at most that many digits.
+const SIGNIFICANT_LIMIT: u64 = 10_000_000;
 /// Largest scaled value printed by integer arithmetic (exact in an `f64`).
 const MAX_SCALED: f64 = 9_007_199_254_740_992.0;
 
@@ -44,7 +46,7 @@ impl Printed {
                 return None;
             }
             let n = scaled as u64;
-            if d == 0 || digits(n) <= NUM_SIGNIFICANT_DIGITS {
+            if d == 0 || n < SIGNIFICANT_LIMIT {
                 return Some(Printed {
                     scaled: n,
                     decimals: d,
@@ -83,16 +85,6 @@ impl Printed {
             }
         }
     }
-}
-
-/// Decimal digits of `n` (0 for 0: leading zeros are not significant).
-fn digits(mut n: u64) -> usize {
-    let mut k = 0;
-    while n > 0 {
-        n /= 10;
-        k += 1;
-    }
-    k
 }
 
 /// `value_deg` printed with `decimals` decimals, or fewer where the integer part leaves
@@ -142,6 +134,11 @@ fn significant_digits(text: &str) -> usize {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn the_significant_limit_is_ten_to_the_significant_digits() {
+        assert_eq!(SIGNIFICANT_LIMIT, 10u64.pow(NUM_SIGNIFICANT_DIGITS as u32));
+    }
 
     #[test]
     fn fixed_decimals_without_plus_or_negative_zero() {
