@@ -65,25 +65,28 @@ impl Printed {
     /// Appends the text to `out`.
     pub(crate) fn write_to(&self, out: &mut String) {
         let d = self.decimals;
-        // Digits, least significant first, with at least `d + 1` of them (`0.0012`).
-        let mut rev = [0u8; 24];
-        let mut len = 0;
+        // Filled from the end: digits, least significant first, with at least `d + 1` of
+        // them (`0.0012`), the point after `d` of them, then the sign.
+        let mut text = [0u8; 32];
+        let mut at = text.len();
         let mut m = self.scaled;
-        while len < rev.len() && (m > 0 || len <= d) {
-            rev[len] = b'0' + (m % 10) as u8;
-            m /= 10;
-            len += 1;
-        }
-        out.reserve(len + 2);
-        if self.negative {
-            out.push('-');
-        }
-        for (i, &c) in rev[..len].iter().enumerate().rev() {
-            out.push(char::from(c));
-            if i == d && d > 0 {
-                out.push('.');
+        let mut written = 0;
+        while at > 2 && (m > 0 || written <= d) {
+            if written == d && d > 0 {
+                at -= 1;
+                text[at] = b'.';
             }
+            at -= 1;
+            text[at] = b'0' + (m % 10) as u8;
+            m /= 10;
+            written += 1;
         }
+        if self.negative {
+            at -= 1;
+            text[at] = b'-';
+        }
+        // Only ASCII digits, `.` and `-` were written.
+        out.push_str(std::str::from_utf8(&text[at..]).unwrap_or_default());
     }
 }
 

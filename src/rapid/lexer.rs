@@ -183,12 +183,20 @@ impl Lexer {
                 State::Space => match b {
                     b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c => {
                         // Runs of blanks are common: skip them without the state match.
-                        let run = buf[i..]
+                        let blanks = &buf[i..];
+                        let run = blanks
                             .iter()
                             .position(|c| !matches!(c, b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c))
-                            .unwrap_or(buf.len() - i);
-                        for &c in &buf[i..i + run] {
-                            self.bump(c);
+                            .unwrap_or(blanks.len());
+                        let blanks = &blanks[..run];
+                        // Blanks are ASCII: after the last newline, one column each.
+                        self.pos += run as u64;
+                        match blanks.iter().rposition(|&c| c == b'\n') {
+                            Some(last) => {
+                                self.line += blanks.iter().filter(|&&c| c == b'\n').count() as u64;
+                                self.col = (run - last) as u64;
+                            }
+                            None => self.col += run as u64,
                         }
                     }
                     b'!' => {
@@ -237,7 +245,13 @@ impl Lexer {
                     }
                     _ => {
                         self.begin(State::Space);
-                        self.bump(b);
+                        if b.is_ascii() {
+                            // Not a newline (a blank): one byte, one column.
+                            self.pos += 1;
+                            self.col += 1;
+                        } else {
+                            self.bump(b);
+                        }
                         return Some(self.token(TokKind::Punct(b)));
                     }
                 },
