@@ -25,42 +25,55 @@ pub struct Lu6 {
 impl Lu6 {
     /// Factors `a`; `None` if it is singular (a zero pivot) or not finite.
     pub fn new(a: &Matrix6<f64>) -> Option<Lu6> {
-        let mut lu = [[0.0; 6]; 6];
-        for (r, row) in lu.iter_mut().enumerate() {
+        // `u` is eliminated over whole rows (its entries left of the diagonal are exact
+        // zeros, so full-width updates are correct and unroll); `l` collects the
+        // multipliers, and both are packed into one matrix at the end.
+        let mut u = [[0.0; 6]; 6];
+        for (r, row) in u.iter_mut().enumerate() {
             for (c, v) in row.iter_mut().enumerate() {
                 *v = a[(r, c)];
             }
         }
+        let mut l = [[0.0; 6]; 6];
         let mut perm = [0, 1, 2, 3, 4, 5];
         let mut inv_diag = [0.0; 6];
         for k in 0..6 {
             let mut p = k;
             for r in k + 1..6 {
-                if lu[r][k].abs() > lu[p][k].abs() {
+                if u[r][k].abs() > u[p][k].abs() {
                     p = r;
                 }
             }
-            let pivot = lu[p][k];
+            let pivot = u[p][k];
             if pivot == 0.0 || !pivot.is_finite() {
                 return None;
             }
-            lu.swap(k, p);
+            u.swap(k, p);
+            l.swap(k, p);
             perm.swap(k, p);
             let inv = 1.0 / pivot;
             inv_diag[k] = inv;
-            let top = lu[k];
-            for row in lu.iter_mut().skip(k + 1) {
-                let f = row[k] * inv;
-                row[k] = f;
-                for c in k + 1..6 {
-                    row[c] -= f * top[c];
+            let top = u[k];
+            for r in k + 1..6 {
+                let f = u[r][k] * inv;
+                l[r][k] = f;
+                for c in 0..6 {
+                    u[r][c] -= f * top[c];
                 }
+                u[r][k] = 0.0;
             }
         }
-        if !lu.iter().flatten().all(|v| v.is_finite()) {
+        for r in 1..6 {
+            u[r][..r].copy_from_slice(&l[r][..r]);
+        }
+        if !u.iter().flatten().all(|v| v.is_finite()) {
             return None;
         }
-        Some(Lu6 { lu, inv_diag, perm })
+        Some(Lu6 {
+            lu: u,
+            inv_diag,
+            perm,
+        })
     }
 
     /// The solution `x` of `a x = b`.

@@ -6,13 +6,13 @@ use std::fmt;
 use std::ops::Index;
 
 /// Six number texts, in axis order.
-#[derive(Clone, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Default)]
 pub struct AxisTexts {
-    /// The six texts, one after the other.
+    /// The texts (and, when taken from a literal, the separators between them).
     buf: String,
-    /// Where each text ends in `buf`.
-    ends: [usize; 6],
-    /// How many texts have been pushed (6 once complete).
+    /// Where each text lies in `buf`.
+    spans: [(usize, usize); 6],
+    /// How many texts there are (6 once complete).
     len: usize,
 }
 
@@ -26,11 +26,24 @@ impl AxisTexts {
         t
     }
 
+    /// The six texts at `spans` (byte ranges) of `source`, copied in one piece; `None` if a
+    /// span is not inside `source` at character boundaries.
+    pub(crate) fn from_spans(source: &str, spans: [(usize, usize); 6]) -> Option<AxisTexts> {
+        let first = spans.iter().map(|s| s.0).min()?;
+        let last = spans.iter().map(|s| s.1).max()?;
+        let buf = source.get(first..last)?.to_owned();
+        let spans = spans.map(|(a, b)| (a - first, b.max(a) - first));
+        let t = AxisTexts { buf, spans, len: 6 };
+        (0..6)
+            .all(|k| t.buf.get(t.spans[k].0..t.spans[k].1).is_some())
+            .then_some(t)
+    }
+
     /// An empty set with room for `bytes` bytes of text.
     pub(crate) fn with_capacity(bytes: usize) -> AxisTexts {
         AxisTexts {
             buf: String::with_capacity(bytes),
-            ends: [0; 6],
+            spans: [(0, 0); 6],
             len: 0,
         }
     }
@@ -38,8 +51,9 @@ impl AxisTexts {
     /// Appends the next text (ignored once six are there).
     pub(crate) fn push(&mut self, text: &str) {
         if self.len < 6 {
+            let a = self.buf.len();
             self.buf.push_str(text);
-            self.ends[self.len] = self.buf.len();
+            self.spans[self.len] = (a, self.buf.len());
             self.len += 1;
         }
     }
@@ -57,8 +71,8 @@ impl AxisTexts {
         if k >= self.len {
             return None;
         }
-        let a = if k == 0 { 0 } else { self.ends[k - 1] };
-        self.buf.get(a..self.ends[k])
+        let (a, b) = self.spans[k];
+        self.buf.get(a..b)
     }
 
     /// The texts in axis order.
@@ -78,6 +92,22 @@ impl Index<usize> for AxisTexts {
     /// Text `k`; the empty string past the sixth.
     fn index(&self, k: usize) -> &str {
         self.get(k).unwrap_or("")
+    }
+}
+
+impl PartialEq for AxisTexts {
+    fn eq(&self, other: &AxisTexts) -> bool {
+        self.len == other.len && self.iter().eq(other.iter())
+    }
+}
+
+impl Eq for AxisTexts {}
+
+impl std::hash::Hash for AxisTexts {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        for t in self.iter() {
+            t.hash(h);
+        }
     }
 }
 
@@ -121,6 +151,20 @@ mod tests {
             serde_json::to_string(&t).unwrap(),
             r#"["10","-20.5","9E+09","","0","1"]"#
         );
+        // Texts cut from a literal equal the same texts pushed one by one.
+        let source = "[[10,-20.5, 9E+09,,0,1]]";
+        let cut = AxisTexts::from_spans(
+            source,
+            [(2, 4), (5, 10), (12, 17), (18, 18), (19, 20), (21, 22)],
+        )
+        .unwrap();
+        assert_eq!(cut, t);
+        assert_eq!(&cut[2], "9E+09");
+        assert!(AxisTexts::from_spans(
+            source,
+            [(2, 4), (5, 10), (12, 17), (18, 18), (19, 20), (21, 99)]
+        )
+        .is_none());
         // The split matters, not only the bytes.
         assert_ne!(
             AxisTexts::from_strs(&["1", "23", "", "", "", ""]),

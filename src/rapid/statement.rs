@@ -125,14 +125,16 @@ fn compensate_literal(
     let first = lit.rax[0].start;
     let whole = std::str::from_utf8(bytes(first, lit.eax[5].end)).ok();
     let texts = |nums: &[NumLit; 6]| {
-        let mut t = AxisTexts::with_capacity(nums.iter().map(|n| (n.end - n.start) as usize).sum());
-        for n in nums {
-            match whole.and_then(|w| w.get((n.start - first) as usize..(n.end - first) as usize)) {
-                Some(text) => t.push(text),
-                None => t.push_bytes(bytes(n.start, n.end)),
-            }
-        }
-        t
+        let spans = nums.map(|n| ((n.start - first) as usize, (n.end - first) as usize));
+        whole
+            .and_then(|w| AxisTexts::from_spans(w, spans))
+            .unwrap_or_else(|| {
+                let mut t = AxisTexts::with_capacity(64);
+                for n in nums {
+                    t.push_bytes(bytes(n.start, n.end));
+                }
+                t
+            })
     };
     let old_rax = texts(&lit.rax);
     let Some(comp) = ctx.comp else {
