@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 /// Jacobi sweeps before giving up (three rotations each; a 3×3 needs three or four).
 const MAX_SWEEPS: usize = 30;
 /// Power iterations before taking the current direction.
-const MAX_POWER_ITERATIONS: usize = 200;
+const MAX_POWER_ITERATIONS: usize = 100;
 
 /// The LU factors of a 6×6 matrix with partial (row) pivoting.
 #[derive(Clone, Copy, Debug)]
@@ -120,7 +120,7 @@ pub fn symmetric_eigen3(a: &Matrix3<f64>) -> Option<(Vector3<f64>, Matrix3<f64>)
     let scale = a.iter().map(|x| x * x).sum::<f64>();
     for _ in 0..MAX_SWEEPS {
         let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
-        if off <= 1e-26 * scale {
+        if off <= 1e-16 * scale {
             return Some((Vector3::new(a[(0, 0)], a[(1, 1)], a[(2, 2)]), v));
         }
         for (p, q) in [(0, 1), (0, 2), (1, 2)] {
@@ -170,7 +170,7 @@ pub fn weakest_direction_of_inverse6(inv: &Matrix6<f64>) -> Option<Vector6<f64>>
         let y = (a * x).normalize();
         let moved = (y - x).amax();
         x = y;
-        if moved < 1e-12 {
+        if moved < 1e-6 {
             break;
         }
     }

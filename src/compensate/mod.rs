@@ -36,9 +36,9 @@ const ORIENTATION_LEVER_MM: f64 = 1000.0;
 /// The first Newton step lands within a fraction of a per cent of the solution (the
 /// corrections are small): once an iterate is this many times the allowed correction from
 /// the commanded joints, the solution will not fit either.
-const GIVE_UP_FACTOR: f64 = 1.1;
+const GIVE_UP_FACTOR: f64 = 1.02;
 /// The wrist-singular fallback stops when its next step would be smaller than this (rad).
-const SINGULAR_STEP_DONE_RAD: f64 = 1e-10;
+const SINGULAR_STEP_DONE_RAD: f64 = 1e-8;
 /// Share of the weakest joint-space direction's squared norm on joints 4–6 above which a
 /// near-singularity counts as a wrist singularity.
 const WRIST_SHARE: f64 = 0.9;
@@ -483,17 +483,34 @@ impl Compensator {
         let e_p = target_point - fr.point_mm;
         let e_o = rotation_error(&target.rot, &fr.after[6].rot);
         let max = self.settings.max_correction_deg.to_radians();
-        let mut keep = (0..=lin.usable)
+        // The first step for each number of kept directions, most first; the first that
+        // fits is iterated (and, should the result not fit after all, the next).
+        let mut firsts: Vec<(usize, SMatrix<f64, 6, 3>, Vector6<f64>)> = (0..=lin.usable)
             .rev()
-            .find(|k| lin.step(&lin.orientation_map(*k), &e_p, &e_o).amax() <= max)
-            .unwrap_or(0);
-        loop {
-            let s = self.singular_solve(q, tq, target, target_point, &lin, keep);
+            .map(|k| {
+                let map = lin.orientation_map(k);
+                let step = lin.step(&map, &e_p, &e_o);
+                (k, map, step)
+            })
+            .collect();
+        let fits = firsts
+            .iter()
+            .position(|(_, _, step)| step.amax() <= max)
+            .unwrap_or(firsts.len() - 1);
+        let mut last = None;
+        for (keep, map, step) in firsts.drain(fits..) {
+            let s = self.singular_solve(q, tq, target, target_point, &lin, &map, &step);
             if keep == 0 || self.within_correction(q, &s.q) {
                 return s;
             }
-            keep -= 1;
+            last = Some(s);
         }
+        last.unwrap_or(Solved {
+            q: *q,
+            iterations: 0,
+            singular: true,
+            flange: None,
+        })
     }
 
     /// The prioritised step's linearisation from the frames at the commanded joints; `None`
@@ -540,17 +557,17 @@ impl Compensator {
         target: &Frame,
         target_point: &Vector3<f64>,
         lin: &Prioritised,
-        keep: usize,
+        map: &SMatrix<f64, 6, 3>,
+        first_step: &Vector6<f64>,
     ) -> Solved {
         let tol = self.settings.tolerance_mm * 1e-2;
         let tool = self.actual.tool_mm();
-        let map = lin.orientation_map(keep);
-        let mut x = *q;
-        for it in 0..self.settings.max_iterations {
+        let mut x: JointsRad = std::array::from_fn(|i| q[i] + first_step[i]);
+        for it in 1..self.settings.max_iterations {
             let f = self.actual.flange_frame_trig(&self.at(&x, tq));
             let e_p = target_point - f.transform_point(&tool);
             let e_o = rotation_error(&target.rot, &f.rot);
-            let dx = lin.step(&map, &e_p, &e_o);
+            let dx = lin.step(map, &e_p, &e_o);
             if e_p.norm() <= tol && dx.amax() < SINGULAR_STEP_DONE_RAD {
                 return Solved {
                     q: x,
