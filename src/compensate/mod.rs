@@ -499,7 +499,7 @@ impl Compensator {
             .unwrap_or(firsts.len() - 1);
         let mut last = None;
         for (keep, map, step) in firsts.drain(fits..) {
-            let s = self.singular_solve(q, tq, target, target_point, &lin, &map, &step);
+            let s = self.singular_solve(q, tq, target, target_point, &lin, (&map, &step));
             if keep == 0 || self.within_correction(q, &s.q) {
                 return s;
             }
@@ -557,8 +557,7 @@ impl Compensator {
         target: &Frame,
         target_point: &Vector3<f64>,
         lin: &Prioritised,
-        map: &SMatrix<f64, 6, 3>,
-        first_step: &Vector6<f64>,
+        (map, first_step): (&SMatrix<f64, 6, 3>, &Vector6<f64>),
     ) -> Solved {
         let tol = self.settings.tolerance_mm * 1e-2;
         let tool = self.actual.tool_mm();
