@@ -546,10 +546,10 @@ impl Compensator {
         })
     }
 
-    /// Prioritised steps with the linearisation at `q` (the chord method): the measured
-    /// point exactly, the orientation along the `keep` strongest directions left. Stops
-    /// when the point is within a hundredth of the tolerance and the step is below
-    /// rounding.
+    /// Prioritised steps with the linearisation at `q` (the chord method), from `q` plus
+    /// `first_step`: the measured point exactly, the orientation through `map` (the kept
+    /// directions). Stops when the point is within a hundredth of the tolerance and the
+    /// next step would be below [`SINGULAR_STEP_DONE_RAD`].
     fn singular_solve(
         &self,
         q: &JointsRad,
