@@ -319,3 +319,39 @@ const SOUP: &[&str] = &[
     "\u{0}",
     "\u{ff}",
 ];
+
+/// The realistic programs and the golden samples, fed whole (where an inline `MoveAbsJ`
+/// in plain text is read straight from the bytes) and byte by byte (where every statement
+/// goes through tokens), give the same output, events and errors under both policies.
+#[test]
+fn the_fast_and_the_token_path_agree_on_every_sample() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for dir in ["tests/data/rapid", "protocol/samples"] {
+        for entry in std::fs::read_dir(root.join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if name.ends_with(".mod") && !name.ends_with(".expected.mod") {
+                files.push(path);
+            }
+        }
+    }
+    assert!(files.len() >= 12, "{files:?}");
+    let comp = table_ii();
+    let mut rewritten = 0;
+    for path in &files {
+        let src = std::fs::read(path).unwrap();
+        let every_byte: Vec<usize> = (1..src.len()).collect();
+        for policy in [Policy::Reject, Policy::Warn] {
+            let o = RewriteOptions {
+                policy,
+                ..RewriteOptions::default()
+            };
+            let whole = run_chunked(&src, &[], &comp, o);
+            let bytewise = run_chunked(&src, &every_byte, &comp, o);
+            assert_eq!(whole, bytewise, "{path:?} {policy:?}");
+            rewritten += whole.events.len();
+        }
+    }
+    assert!(rewritten > 50, "{rewritten}");
+}

@@ -133,6 +133,19 @@ impl Lexer {
         self.col
     }
 
+    /// Moves past `bytes`, which follow the last token and are all ASCII (the fast path of
+    /// [`super::fast`] has read them).
+    pub fn skip_ascii(&mut self, bytes: &[u8]) {
+        self.pos += bytes.len() as u64;
+        match bytes.iter().rposition(|&c| c == b'\n') {
+            Some(last) => {
+                self.line += bytes.iter().filter(|&&c| c == b'\n').count() as u64;
+                self.col = (bytes.len() - last) as u64;
+            }
+            None => self.col += bytes.len() as u64,
+        }
+    }
+
     /// Start of a token in progress whose bytes must not be emitted yet (a name, number or
     /// operator that may still matter); `None` in white space, comments and strings.
     pub fn pending_start(&self) -> Option<u64> {
@@ -392,8 +405,23 @@ impl Lexer {
 /// and whether it is complete (not `9E`, `9E+`), by the same grammar as the state machine;
 /// `None` if it may continue past the end of `bytes`.
 fn complete_number(bytes: &[u8]) -> Option<(usize, bool)> {
-    let mut part = NumPart::Int;
-    for (n, &b) in bytes.iter().enumerate() {
+    number_from(bytes, 0, NumPart::Int)
+}
+
+/// The length and completeness of the number literal at the start of `bytes`, which starts
+/// with a digit or with `.` and a digit (`.5`), by the lexer's grammar; `None` if it does not
+/// start a number or may continue past the end of `bytes`.
+pub(crate) fn number_at(bytes: &[u8]) -> Option<(usize, bool)> {
+    match bytes {
+        [b'0'..=b'9', ..] => number_from(bytes, 0, NumPart::Int),
+        [b'.', b'0'..=b'9', ..] => number_from(bytes, 1, NumPart::Dot),
+        _ => None,
+    }
+}
+
+/// [`complete_number`] from byte `from` in state `part`.
+fn number_from(bytes: &[u8], from: usize, mut part: NumPart) -> Option<(usize, bool)> {
+    for (n, &b) in bytes.iter().enumerate().skip(from) {
         part = match (part, b) {
             (NumPart::Int, b'0'..=b'9') => NumPart::Int,
             (NumPart::Int, b'.') => NumPart::Dot,

@@ -98,6 +98,7 @@
 
 mod axis_texts;
 pub mod error;
+mod fast;
 pub mod finding;
 pub mod format;
 mod jointtarget;

@@ -6,6 +6,7 @@ use crate::compensate::Compensator;
 
 use super::axis_texts::AxisTexts;
 use super::error::{RewriteError, RewriteErrorKind};
+use super::fast;
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
 use super::jointtarget::Cursor;
@@ -13,7 +14,9 @@ use super::keyword::{keyword, Kw};
 use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::scan::ScannedTarget;
-use super::statement::{finding, plan_declaration, plan_moveabsj, Ctx, Plan, MAX_NAME_BYTES};
+use super::statement::{
+    compensate_literal, finding, plan_declaration, plan_moveabsj, Ctx, Plan, MAX_NAME_BYTES,
+};
 
 /// Default limit on a held statement, bytes.
 pub const DEFAULT_MAX_STATEMENT_BYTES: usize = 64 * 1024;
@@ -425,7 +428,16 @@ impl StreamRewriter {
             return Err(self.too_long());
         }
         match self.mode {
-            Mode::Pass => self.pass_token(t),
+            Mode::Pass => {
+                if t.kind == TokKind::Ident
+                    && self.depth == 0
+                    && keyword(self.text(&t)) == Some(Kw::MoveAbsJ)
+                    && self.fast_moveabsj(&t, comp, out, events, scanned)
+                {
+                    return Ok(());
+                }
+                self.pass_token(t)
+            }
             Mode::DeclCandidate { storage } => {
                 if t.kind == TokKind::Ident {
                     match keyword(self.text(&t)) {
@@ -618,8 +630,75 @@ impl StreamRewriter {
             self.plan = plan;
             return Err(e);
         }
-        self.emit_upto(self.hold_start, out);
-        let mut pos = self.hold_start;
+        self.emit_plan(self.hold_start, end, plan, out, events, scanned);
+        Ok(())
+    }
+
+    /// A `MoveAbsJ` with an inline literal in plain text, whole in the buffer: planned and
+    /// emitted straight from the bytes ([`super::fast`]). `false` (nothing done) sends it
+    /// through the token path, which also reports every error.
+    fn fast_moveabsj(
+        &mut self,
+        kw: &Token,
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> bool {
+        let a = (kw.end - self.origin) as usize;
+        let Some(rest) = self.buf.get(a..) else {
+            return false;
+        };
+        let Some(m) = fast::moveabsj(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
+            return false;
+        };
+        let end = kw.end + m.len as u64;
+        if end - kw.start > self.limit() {
+            return false;
+        }
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
+        let result = {
+            let cur = Cursor {
+                toks: &[],
+                i: 0,
+                text: &self.buf,
+                origin: self.origin,
+            };
+            let ctx = Ctx {
+                names: &mut self.names,
+                options: &self.options,
+                comp,
+            };
+            compensate_literal(&cur, &m.lit, None, false, &ctx, &mut plan)
+        };
+        if result.is_err() {
+            self.plan = plan;
+            return false;
+        }
+        let skipped = self.buf.get(a..a + m.len).unwrap_or(&[]);
+        self.lexer.skip_ascii(skipped);
+        self.statements += 1;
+        self.depth = 0;
+        self.other_decl = false;
+        self.param_type = false;
+        self.emit_plan(kw.start, end, plan, out, events, scanned);
+        true
+    }
+
+    /// Emits the completed statement `[start, end)` with its planned replacements, and
+    /// hands over its events.
+    fn emit_plan(
+        &mut self,
+        start: u64,
+        end: u64,
+        mut plan: Plan,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) {
+        self.emit_upto(start, out);
+        let mut pos = start;
         for &(s, e, ta, tb) in &plan.replacements {
             let a = (pos - self.origin) as usize;
             let b = (s - self.origin) as usize;
@@ -640,7 +719,6 @@ impl StreamRewriter {
         events.append(&mut plan.events);
         scanned.append(&mut plan.scanned);
         self.plan = plan;
-        Ok(())
     }
 }
 

@@ -107,7 +107,7 @@ fn is_word(cur: &Cursor<'_>, t: Option<&Token>, w: &str) -> bool {
 }
 
 /// Compensates one literal (or records it, when scanning) into `plan`.
-fn compensate_literal(
+pub(crate) fn compensate_literal(
     cur: &Cursor<'_>,
     lit: &JointLiteral,
     name: Option<String>,

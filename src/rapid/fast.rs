@@ -1,0 +1,202 @@
+//! The fast path for the commonest statement an OLP system writes: `MoveAbsJ [[…],[…]] …;`
+//! with an inline literal, in plain ASCII text without comments or strings, read straight
+//! from the bytes instead of through tokens.
+//!
+//! It accepts only what the token path accepts the same way (the same number grammar,
+//! signs, white space and spans), and returns `None` for anything else, including every
+//! statement the token path would reject: those go through the token path, which gives
+//! the error. `tests/rapid_props.rs` checks that both paths agree on random chunkings
+//! (a statement split across chunks takes the token path).
+
+use super::jointtarget::{JointLiteral, NumLit};
+use super::lexer::number_at;
+use super::number::parse_number;
+
+/// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
+#[derive(Debug)]
+pub(crate) struct FastMove {
+    /// The target.
+    pub lit: JointLiteral,
+    /// Bytes after the keyword through the `;`.
+    pub len: usize,
+}
+
+/// Reads `bytes` (which follow a `MoveAbsJ` keyword ending at absolute offset `origin`, at
+/// `line` and `col`) through the statement's `;`, if it is a literal target in plain text.
+pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastMove> {
+    let semi = bytes.iter().position(|&b| b == b';')?;
+    let text = &bytes[..=semi];
+    // Comments and strings (which could hide or hold a `;`) and non-ASCII text (whose
+    // columns count characters) are the token path's.
+    if !text.iter().all(|&b| b.is_ascii() && b != b'!' && b != b'"') {
+        return None;
+    }
+    let mut r = Reader { text, at: 0 };
+    r.blanks();
+    let open = r.at;
+    r.expect(b'[')?;
+    r.blanks();
+    r.expect(b'[')?;
+    let rax = r.six(origin)?;
+    r.blanks();
+    r.expect(b',')?;
+    r.blanks();
+    r.expect(b'[')?;
+    let eax = r.six(origin)?;
+    r.blanks();
+    r.expect(b']')?;
+    r.blanks();
+    // The first argument ends here, at depth 0.
+    if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
+        return None;
+    }
+    let before = &text[..open];
+    let (line, col) = match before.iter().rposition(|&c| c == b'\n') {
+        Some(last) => (
+            line + before.iter().filter(|&&c| c == b'\n').count() as u64,
+            (open - last) as u64,
+        ),
+        None => (line, col + open as u64),
+    };
+    Some(FastMove {
+        lit: JointLiteral {
+            line,
+            col,
+            rax,
+            eax,
+        },
+        len: text.len(),
+    })
+}
+
+/// A position in the statement's bytes.
+struct Reader<'a> {
+    text: &'a [u8],
+    at: usize,
+}
+
+impl Reader<'_> {
+    fn peek(&self) -> Option<u8> {
+        self.text.get(self.at).copied()
+    }
+
+    /// Skips the lexer's white space.
+    fn blanks(&mut self) {
+        while matches!(
+            self.peek(),
+            Some(b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c)
+        ) {
+            self.at += 1;
+        }
+    }
+
+    fn expect(&mut self, b: u8) -> Option<()> {
+        (self.peek() == Some(b)).then(|| self.at += 1)
+    }
+
+    /// Six comma-separated signed numbers and the closing `]`.
+    fn six(&mut self, origin: u64) -> Option<[NumLit; 6]> {
+        let mut out = [NumLit {
+            start: 0,
+            end: 0,
+            value: 0.0,
+        }; 6];
+        for (k, slot) in out.iter_mut().enumerate() {
+            self.blanks();
+            if k > 0 {
+                self.expect(b',')?;
+                self.blanks();
+            }
+            *slot = self.signed(origin)?;
+        }
+        self.blanks();
+        self.expect(b']')?;
+        Some(out)
+    }
+
+    /// An optional sign, white space, and a complete number literal that a separator ends.
+    fn signed(&mut self, origin: u64) -> Option<NumLit> {
+        let start = self.at;
+        let negative = match self.peek() {
+            Some(b'-') => true,
+            Some(b'+') => false,
+            _ => {
+                return self.number(origin, start, false);
+            }
+        };
+        self.at += 1;
+        self.blanks();
+        self.number(origin, start, negative)
+    }
+
+    fn number(&mut self, origin: u64, start: usize, negative: bool) -> Option<NumLit> {
+        let rest = self.text.get(self.at..)?;
+        let (n, ok) = number_at(rest)?;
+        if !ok {
+            return None;
+        }
+        let value = parse_number(&rest[..n])?;
+        self.at += n;
+        // A number must be followed by a separator, not by a name or another number.
+        if !matches!(
+            self.peek(),
+            Some(b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c | b',' | b']')
+        ) {
+            return None;
+        }
+        Some(NumLit {
+            start: origin + start as u64,
+            end: origin + self.at as u64,
+            value: if negative { -value } else { value },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_a_plain_literal_with_its_spans_and_position() {
+        let text =
+            b" [[-1.5,+2, - 3,.5,5.,9E-1],[9E9,9E+09,0,0,0,0]]\\NoEOffs, v100, fine, tool0;rest";
+        let m = moveabsj(text, 100, 7, 9).unwrap();
+        assert_eq!(m.len, text.len() - 4);
+        assert_eq!((m.lit.line, m.lit.col), (7, 10));
+        let v: Vec<f64> = m.lit.rax.iter().map(|n| n.value).collect();
+        assert_eq!(v, [-1.5, 2.0, -3.0, 0.5, 5.0, 0.9]);
+        assert_eq!((m.lit.rax[0].start, m.lit.rax[0].end), (103, 107));
+        assert_eq!((m.lit.rax[2].start, m.lit.rax[2].end), (112, 115));
+        assert_eq!(m.lit.eax[1].value, 9e9);
+    }
+
+    #[test]
+    fn the_line_and_column_follow_newlines() {
+        let m = moveabsj(b"\r\n    [[1,2,3,4,5,6],[0,0,0,0,0,0]]\n , v100;", 0, 3, 20).unwrap();
+        assert_eq!((m.lit.line, m.lit.col), (4, 5));
+    }
+
+    #[test]
+    fn anything_unusual_is_left_to_the_token_path() {
+        for text in [
+            &b" \\Conc, [[1,2,3,4,5,6],[0,0,0,0,0,0]], v100;"[..],
+            b" jHome, v100;",
+            b" [[1,2,3,4,5,6],[0,0,0,0,0,0]] ! no\n;",
+            b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], \"s;\";",
+            b" [[1,2,3,4,5],[0,0,0,0,0,0]], v100;",
+            b" [[1,2,3,4,5,6,7],[0,0,0,0,0,0]], v100;",
+            b" [[1,2,3,4,5,6x],[0,0,0,0,0,0]], v100;",
+            b" [[1,2,3,4,5,9E],[0,0,0,0,0,0]], v100;",
+            b" [[1,2,3,4,5,--6],[0,0,0,0,0,0]], v100;",
+            b" [[1,2,3,4,5,6],[0,0,0,0,0,0]] x, v100;",
+            b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], v100",
+            "  [[1,2,3,4,5,6],[0,0,0,0,0,0]], vé;".as_bytes(),
+        ] {
+            assert!(
+                moveabsj(text, 0, 1, 1).is_none(),
+                "{}",
+                String::from_utf8_lossy(text)
+            );
+        }
+    }
+}
