@@ -219,8 +219,9 @@ struct Solved {
     q: JointsRad,
     iterations: u32,
     singular: bool,
-    /// The actual flange frame at `q`, when the solve already has it.
-    flange: Option<Frame>,
+    /// The measured point's distance from its target (mm) and the orientation error (rad)
+    /// at `q`, when the solve's last evaluation already has them.
+    residuals: Option<(f64, f64)>,
 }
 
 /// The LU factors of the flange Jacobian at the commanded joints (`None`: singular),
@@ -338,7 +339,7 @@ impl Compensator {
                             q,
                             iterations: self.settings.max_iterations,
                             singular: false,
-                            flange: None,
+                            residuals: None,
                         }),
                 }
             }
@@ -404,7 +405,7 @@ impl Compensator {
     /// suffice (Newton converges quadratically and the corrections are small). It stops when
     /// the measured point is within a hundredth of the tolerance and the orientation within
     /// a tenth of it over [`ORIENTATION_LEVER_MM`]; [`Compensator::check`] reuses the last
-    /// frame. With `give_up` it returns `None` as soon as an iterate is further from `q`
+    /// evaluation's residuals. With `give_up` it returns `None` as soon as an iterate is further from `q`
     /// than [`GIVE_UP_FACTOR`] times the allowed correction: the caller only needs to know
     /// that the solution will not fit.
     fn pose_solve(
@@ -430,7 +431,7 @@ impl Compensator {
                     q: x,
                     iterations: it,
                     singular: false,
-                    flange: Some(f),
+                    residuals: Some((point_err, e_o.norm())),
                 });
             }
             if it == self.settings.max_iterations {
@@ -477,7 +478,7 @@ impl Compensator {
                 q: *q,
                 iterations: 0,
                 singular: true,
-                flange: None,
+                residuals: None,
             };
         };
         let e_p = target_point - fr.point_mm;
@@ -509,7 +510,7 @@ impl Compensator {
             q: *q,
             iterations: 0,
             singular: true,
-            flange: None,
+            residuals: None,
         })
     }
 
@@ -572,7 +573,7 @@ impl Compensator {
                     q: x,
                     iterations: it,
                     singular: true,
-                    flange: Some(f),
+                    residuals: Some((e_p.norm(), e_o.norm())),
                 };
             }
             if !dx.iter().all(|v| v.is_finite()) {
@@ -586,7 +587,7 @@ impl Compensator {
             q: x,
             iterations: self.settings.max_iterations,
             singular: true,
-            flange: None,
+            residuals: None,
         }
     }
 
@@ -615,7 +616,7 @@ impl Compensator {
             q: x,
             iterations,
             singular: false,
-            flange: None,
+            residuals: None,
         }
     }
 
@@ -635,7 +636,7 @@ impl Compensator {
             q: x,
             iterations: 1,
             singular: false,
-            flange: None,
+            residuals: None,
         }
     }
 
@@ -648,12 +649,17 @@ impl Compensator {
         target: &Frame,
         target_point: &Vector3<f64>,
     ) -> Result<Compensation, Refusal> {
-        let flange = match solved.flange {
-            Some(f) => f,
-            None => self.actual.flange_frame_trig(&self.at(&solved.q, tq)),
+        // The residuals at the result, from the solve's last evaluation or a fresh one.
+        let (residual_mm, orientation_residual_rad) = match solved.residuals {
+            Some(r) => r,
+            None => {
+                let flange = self.actual.flange_frame_trig(&self.at(&solved.q, tq));
+                (
+                    (flange.transform_point(&self.actual.tool_mm()) - target_point).norm(),
+                    rotation_error(&target.rot, &flange.rot).norm(),
+                )
+            }
         };
-        let residual_mm = (flange.transform_point(&self.actual.tool_mm()) - target_point).norm();
-        let orientation_residual_rad = rotation_error(&target.rot, &flange.rot).norm();
         let out_deg = rad_to_deg(&solved.q);
         if !residual_mm.is_finite()
             || (self.settings.mode != Mode::Paper && residual_mm > self.settings.tolerance_mm)

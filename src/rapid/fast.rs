@@ -131,11 +131,16 @@ impl Reader<'_> {
 
     fn number(&mut self, origin: u64, start: usize, negative: bool) -> Option<NumLit> {
         let rest = self.text.get(self.at..)?;
-        let (n, ok) = number_at(rest)?;
-        if !ok {
-            return None;
-        }
-        let value = parse_number(&rest[..n])?;
+        let (n, value) = match simple_number(rest) {
+            Some(found) => found,
+            None => {
+                let (n, ok) = number_at(rest)?;
+                if !ok {
+                    return None;
+                }
+                (n, parse_number(&rest[..n])?)
+            }
+        };
         self.at += n;
         // A number must be followed by a separator, not by a name or another number.
         if !matches!(
@@ -150,6 +155,45 @@ impl Reader<'_> {
             value: if negative { -value } else { value },
         })
     }
+}
+
+/// Powers of ten that an `f64` holds exactly.
+const POW10: [f64; 16] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+];
+
+/// The commonest literals in one pass: `digits[.digits]` with at most 15 digits, followed by
+/// anything but a letter, a digit or `.` (`None` otherwise, for the general reader). Exact
+/// mantissa and power of ten, so one division rounds correctly (as `str::parse`).
+fn simple_number(bytes: &[u8]) -> Option<(usize, f64)> {
+    let mut mantissa: u64 = 0;
+    let mut digits = 0usize;
+    let mut frac: Option<usize> = None;
+    let mut n = 0;
+    for &c in bytes {
+        match c {
+            b'0'..=b'9' => {
+                mantissa = mantissa * 10 + u64::from(c - b'0');
+                digits += 1;
+                if digits > 15 {
+                    return None;
+                }
+                if let Some(f) = frac.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if frac.is_none() && digits > 0 => frac = Some(0),
+            _ => break,
+        }
+        n += 1;
+    }
+    if digits == 0
+        || matches!(bytes.get(n), Some(c) if c.is_ascii_alphanumeric() || *c == b'.' || *c == b'_')
+    {
+        return None;
+    }
+    let f = frac.unwrap_or(0);
+    Some((n, mantissa as f64 / *POW10.get(f)?))
 }
 
 #[cfg(test)]
@@ -168,6 +212,36 @@ mod tests {
         assert_eq!((m.lit.rax[0].start, m.lit.rax[0].end), (103, 107));
         assert_eq!((m.lit.rax[2].start, m.lit.rax[2].end), (112, 115));
         assert_eq!(m.lit.eax[1].value, 9e9);
+    }
+
+    #[test]
+    fn simple_numbers_read_like_the_standard_parser() {
+        for t in [
+            "0",
+            "12",
+            "12.",
+            "12.5",
+            "-0",
+            "174.6677",
+            "0.000001",
+            "123456789012345",
+        ] {
+            let t = t.trim_start_matches('-');
+            let (n, v) = simple_number(t.as_bytes()).unwrap();
+            assert_eq!((n, v), (t.len(), t.parse::<f64>().unwrap()), "{t}");
+        }
+        assert_eq!(simple_number(b"12.5,"), Some((4, 12.5)));
+        for t in [
+            "9E9",
+            "1.5e3",
+            "1234567890123456",
+            ".5",
+            "1.2.3",
+            "12x",
+            "1_",
+        ] {
+            assert_eq!(simple_number(t.as_bytes()), None, "{t}");
+        }
     }
 
     #[test]

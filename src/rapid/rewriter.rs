@@ -698,23 +698,22 @@ impl StreamRewriter {
         scanned: &mut Vec<ScannedTarget>,
     ) {
         self.emit_upto(start, out);
+        // Replaced numbers and their new texts hold no newline, and the statement ends with
+        // its `;` either way: the output has the lines of the original span.
+        let whole = &self.buf[(start - self.origin) as usize..(end - self.origin) as usize];
+        self.lines.note(whole);
+        out.reserve(whole.len() + plan.text.len());
         let mut pos = start;
         for &(s, e, ta, tb) in &plan.replacements {
             let a = (pos - self.origin) as usize;
             let b = (s - self.origin) as usize;
-            let piece = &self.buf[a..b];
-            self.lines.note(piece);
-            out.extend_from_slice(piece);
-            let text = plan.text.as_bytes().get(ta..tb).unwrap_or(&[]);
-            out.extend_from_slice(text);
-            self.lines.note(text);
+            out.extend_from_slice(&self.buf[a..b]);
+            out.extend_from_slice(plan.text.as_bytes().get(ta..tb).unwrap_or(&[]));
             pos = e;
         }
         let a = (pos - self.origin) as usize;
         let b = (end - self.origin) as usize;
-        let piece = &self.buf[a..b];
-        self.lines.note(piece);
-        out.extend_from_slice(piece);
+        out.extend_from_slice(&self.buf[a..b]);
         self.emitted = end;
         events.append(&mut plan.events);
         scanned.append(&mut plan.scanned);
