@@ -10,7 +10,7 @@
 
 use super::jointtarget::{JointLiteral, NumLit};
 use super::lexer::number_at;
-use super::number::parse_number;
+use super::number::{parse_number, POW10};
 
 /// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
 #[derive(Debug)]
@@ -157,20 +157,16 @@ impl Reader<'_> {
     }
 }
 
-/// Powers of ten that an `f64` holds exactly.
-const POW10: [f64; 16] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-];
-
-/// The commonest literals in one pass: `digits[.digits]` with at most 15 digits, followed by
-/// anything but a letter, a digit or `.` (`None` otherwise, for the general reader). Exact
-/// mantissa and power of ten, so one division rounds correctly (as `str::parse`).
+/// The commonest literals in one pass: `digits[.digits][(E|e)[±]digits]` with at most 15
+/// digits and a power of ten within ±22 of them, followed by anything but a letter, a digit,
+/// `_` or `.` (`None` otherwise, for the general reader). The mantissa and the power of ten
+/// are exact, so one multiplication or division rounds correctly (as `str::parse`).
 fn simple_number(bytes: &[u8]) -> Option<(usize, f64)> {
     let mut mantissa: u64 = 0;
     let mut digits = 0usize;
-    let mut frac: Option<usize> = None;
+    let mut frac: Option<i32> = None;
     let mut n = 0;
-    for &c in bytes {
+    while let Some(&c) = bytes.get(n) {
         match c {
             b'0'..=b'9' => {
                 mantissa = mantissa * 10 + u64::from(c - b'0');
@@ -187,13 +183,45 @@ fn simple_number(bytes: &[u8]) -> Option<(usize, f64)> {
         }
         n += 1;
     }
-    if digits == 0
-        || matches!(bytes.get(n), Some(c) if c.is_ascii_alphanumeric() || *c == b'.' || *c == b'_')
-    {
+    if digits == 0 {
         return None;
     }
-    let f = frac.unwrap_or(0);
-    Some((n, mantissa as f64 / *POW10.get(f)?))
+    let mut exp = 0i32;
+    if matches!(bytes.get(n), Some(b'e' | b'E')) {
+        n += 1;
+        let negative = match bytes.get(n) {
+            Some(b'-') => {
+                n += 1;
+                true
+            }
+            Some(b'+') => {
+                n += 1;
+                false
+            }
+            _ => false,
+        };
+        let start = n;
+        while let Some(&c) = bytes.get(n).filter(|c| c.is_ascii_digit()) {
+            exp = exp * 10 + i32::from(c - b'0');
+            n += 1;
+            if n - start > 3 {
+                return None;
+            }
+        }
+        if n == start {
+            return None;
+        }
+        if negative {
+            exp = -exp;
+        }
+    }
+    if matches!(bytes.get(n), Some(c) if c.is_ascii_alphanumeric() || *c == b'.' || *c == b'_') {
+        return None;
+    }
+    let k = exp - frac.unwrap_or(0);
+    let p = *POW10.get(k.unsigned_abs() as usize)?;
+    let m = mantissa as f64;
+    Some((n, if k >= 0 { m * p } else { m / p }))
 }
 
 #[cfg(test)]
@@ -232,13 +260,22 @@ mod tests {
         }
         assert_eq!(simple_number(b"12.5,"), Some((4, 12.5)));
         for t in [
-            "9E9",
-            "1.5e3",
+            "9E9", "9E+09", "9e+9", "1.5e3", "245E-2", "1E22", "1E-22", "3.25E-01",
+        ] {
+            let (n, v) = simple_number(t.as_bytes()).unwrap();
+            assert_eq!((n, v), (t.len(), t.parse::<f64>().unwrap()), "{t}");
+        }
+        for t in [
+            "1E23",
+            "9E",
+            "9E+",
+            "9E1234",
             "1234567890123456",
             ".5",
             "1.2.3",
             "12x",
             "1_",
+            "9E9x",
         ] {
             assert_eq!(simple_number(t.as_bytes()), None, "{t}");
         }
