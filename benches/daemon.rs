@@ -10,8 +10,8 @@
 //!
 //! Both use the real binaries (`abscomp serve`, `abscomp mock-controller`, bench profile)
 //! over 127.0.0.1. The mock keeps no ledger here, so that it is as fast as it can be and the
-//! daemon's share shows; the daemon's audit log is /dev/null. Run: `cargo bench --bench daemon -- --warm-up-time 1
-//! --measurement-time 3`.
+//! daemon's share shows; the daemon's audit log is a file in a temporary directory. Run:
+//! `cargo bench --bench daemon -- --warm-up-time 1 --measurement-time 5`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 

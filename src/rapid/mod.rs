@@ -89,6 +89,11 @@
 //! 4. Untouched text is byte-identical: CRLF, a BOM, UTF-8, `%%%` headers, a missing final
 //!    newline and long lines pass through unchanged.
 //!
+//! Two readers, one result: an inline `MoveAbsJ` in plain ASCII text (no comment or
+//! string before its `;`) whose `;` is already in the buffer is read straight from the
+//! bytes (`fast.rs`); everything else, and every error, goes through tokens. Both give the
+//! same output and events (`tests/rapid_props.rs`).
+//!
 //! Counting: [`StreamRewriter::statements`] counts `;` outside strings and comments.
 //! Lines count `\n`; columns count characters (UTF-8 lead bytes), both 1-based.
 //!
