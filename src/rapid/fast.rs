@@ -10,7 +10,7 @@
 
 use super::jointtarget::{JointLiteral, NumLit};
 use super::lexer::number_at;
-use super::number::{parse_number, POW10};
+use super::number::{fast_prefix, parse_number};
 
 /// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
 #[derive(Debug)]
@@ -96,11 +96,7 @@ impl Reader<'_> {
 
     /// Six comma-separated signed numbers and the closing `]`.
     fn six(&mut self, origin: u64) -> Option<[NumLit; 6]> {
-        let mut out = [NumLit {
-            start: 0,
-            end: 0,
-            value: 0.0,
-        }; 6];
+        let mut out = [NumLit::default(); 6];
         for (k, slot) in out.iter_mut().enumerate() {
             self.blanks();
             if k > 0 {
@@ -157,71 +153,14 @@ impl Reader<'_> {
     }
 }
 
-/// The commonest literals in one pass: `digits[.digits][(E|e)[±]digits]` with at most 15
-/// digits and a power of ten within ±22 of them, followed by anything but a letter, a digit,
-/// `_` or `.` (`None` otherwise, for the general reader). The mantissa and the power of ten
-/// are exact, so one multiplication or division rounds correctly (as `str::parse`).
+/// The commonest literals in one pass ([`fast_prefix`]), when a separator follows: not a
+/// letter, a digit, `_` or `.` (`None` otherwise, for the general reader).
 fn simple_number(bytes: &[u8]) -> Option<(usize, f64)> {
-    let mut mantissa: u64 = 0;
-    let mut digits = 0usize;
-    let mut frac: Option<i32> = None;
-    let mut n = 0;
-    while let Some(&c) = bytes.get(n) {
-        match c {
-            b'0'..=b'9' => {
-                mantissa = mantissa * 10 + u64::from(c - b'0');
-                digits += 1;
-                if digits > 15 {
-                    return None;
-                }
-                if let Some(f) = frac.as_mut() {
-                    *f += 1;
-                }
-            }
-            b'.' if frac.is_none() && digits > 0 => frac = Some(0),
-            _ => break,
-        }
-        n += 1;
+    let (n, v) = fast_prefix(bytes)?;
+    match bytes.get(n) {
+        Some(c) if c.is_ascii_alphanumeric() || *c == b'.' || *c == b'_' => None,
+        _ => Some((n, v)),
     }
-    if digits == 0 {
-        return None;
-    }
-    let mut exp = 0i32;
-    if matches!(bytes.get(n), Some(b'e' | b'E')) {
-        n += 1;
-        let negative = match bytes.get(n) {
-            Some(b'-') => {
-                n += 1;
-                true
-            }
-            Some(b'+') => {
-                n += 1;
-                false
-            }
-            _ => false,
-        };
-        let start = n;
-        while let Some(&c) = bytes.get(n).filter(|c| c.is_ascii_digit()) {
-            exp = exp * 10 + i32::from(c - b'0');
-            n += 1;
-            if n - start > 3 {
-                return None;
-            }
-        }
-        if n == start {
-            return None;
-        }
-        if negative {
-            exp = -exp;
-        }
-    }
-    if matches!(bytes.get(n), Some(c) if c.is_ascii_alphanumeric() || *c == b'.' || *c == b'_') {
-        return None;
-    }
-    let k = exp - frac.unwrap_or(0);
-    let p = *POW10.get(k.unsigned_abs() as usize)?;
-    let m = mantissa as f64;
-    Some((n, if k >= 0 { m * p } else { m / p }))
 }
 
 #[cfg(test)]
@@ -271,7 +210,6 @@ mod tests {
             "9E+",
             "9E1234",
             "1234567890123456",
-            ".5",
             "1.2.3",
             "12x",
             "1_",

@@ -1,6 +1,8 @@
 //! Printing compensated joint values: a fixed number of decimals (default 4: 1e-4° at
 //! 0.6 m is about 1 µm), never more significant digits than a RAPID `num` keeps.
 
+use super::number::POW10;
+
 /// Significant decimal digits that a RAPID `num` (IEEE single precision) keeps.
 pub const NUM_SIGNIFICANT_DIGITS: usize = 7;
 /// Default number of decimals of a rewritten joint value.
@@ -14,12 +16,6 @@ pub const MAX_DECIMALS: usize = NUM_SIGNIFICANT_DIGITS;
 const SIGNIFICANT_LIMIT: u64 = 10_000_000;
 /// Largest scaled value printed by integer arithmetic (exact in an `f64`).
 const MAX_SCALED: f64 = 9_007_199_254_740_992.0;
-
-/// Powers of ten that an `f64` holds exactly, `POW10[k] = 10^k`.
-const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-];
 
 /// A value as it will be printed: its magnitude scaled to an integer at the decimals that
 /// will really be printed.

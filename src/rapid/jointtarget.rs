@@ -6,7 +6,7 @@ use super::lexer::{TokKind, Token};
 use super::number::parse_number;
 
 /// A signed number literal of a target.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct NumLit {
     /// Absolute offset of its first byte (the sign, if any).
     pub start: u64,
@@ -144,11 +144,7 @@ fn parse_six(
     cur: &mut Cursor<'_>,
     name: &dyn Fn(usize) -> String,
 ) -> Result<[NumLit; 6], ParseFail> {
-    let mut out = [NumLit {
-        start: 0,
-        end: 0,
-        value: 0.0,
-    }; 6];
+    let mut out = [NumLit::default(); 6];
     for (k, slot) in out.iter_mut().enumerate() {
         if k > 0 {
             match cur.peek() {

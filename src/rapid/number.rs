@@ -12,20 +12,26 @@ const FAST_DIGITS: usize = 15;
 
 /// The value of the unsigned literal `text`, or `None` if it is not a number.
 pub(crate) fn parse_number(text: &[u8]) -> Option<f64> {
-    fast(text).or_else(|| std::str::from_utf8(text).ok()?.parse().ok())
+    match fast_prefix(text) {
+        Some((n, v)) if n == text.len() => Some(v),
+        _ => std::str::from_utf8(text).ok()?.parse().ok(),
+    }
 }
 
-/// `digits[.digits][(E|e)[±]digits]` with at most [`FAST_DIGITS`] digits and a power of
-/// ten within ±22 of them: the mantissa and the power are exact, so one multiplication or
-/// division rounds correctly (Clinger's fast path). `None` sends the text to the standard
-/// parser.
-fn fast(text: &[u8]) -> Option<f64> {
+/// The number literal at the start of `bytes` by Clinger's fast path: `digits[.digits]`
+/// or `.digits`, then an optional `(E|e)[±]digits`, with at most [`FAST_DIGITS`]
+/// significant digits and a power of ten within ±22 of them. The mantissa and the power
+/// are exact, so one multiplication or division rounds correctly. Returns the length read
+/// and the value; `None` (for the standard parser) when the literal is longer, or its
+/// exponent is cut short (`9E`, `9E+`).
+pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
     let mut mantissa: u64 = 0;
     let mut digits = 0usize;
+    let mut int_digits = 0usize;
     let mut frac = 0i32;
-    let mut i = 0;
     let mut seen_dot = false;
-    while let Some(&c) = text.get(i) {
+    let mut i = 0;
+    while let Some(&c) = bytes.get(i) {
         match c {
             b'0'..=b'9' => {
                 if mantissa > 0 || c != b'0' {
@@ -34,24 +40,25 @@ fn fast(text: &[u8]) -> Option<f64> {
                 mantissa = mantissa * 10 + u64::from(c - b'0');
                 if seen_dot {
                     frac += 1;
+                } else {
+                    int_digits += 1;
                 }
                 if digits > FAST_DIGITS {
                     return None;
                 }
             }
             b'.' if !seen_dot => seen_dot = true,
-            b'e' | b'E' => break,
-            _ => return None,
+            _ => break,
         }
         i += 1;
     }
-    if i == 0 || (i == 1 && seen_dot) {
+    if int_digits == 0 && frac == 0 {
         return None;
     }
     let mut exp = 0i32;
-    if i < text.len() {
+    if matches!(bytes.get(i), Some(b'e' | b'E')) {
         i += 1;
-        let negative = match text.get(i) {
+        let negative = match bytes.get(i) {
             Some(b'-') => {
                 i += 1;
                 true
@@ -63,8 +70,8 @@ fn fast(text: &[u8]) -> Option<f64> {
             _ => false,
         };
         let start = i;
-        while let Some(&c) = text.get(i) {
-            if !c.is_ascii_digit() || exp > 1000 {
+        while let Some(&c) = bytes.get(i).filter(|c| c.is_ascii_digit()) {
+            if exp > 1000 {
                 return None;
             }
             exp = exp * 10 + i32::from(c - b'0');
@@ -79,10 +86,8 @@ fn fast(text: &[u8]) -> Option<f64> {
     }
     let m = mantissa as f64;
     let k = exp - frac;
-    match usize::try_from(k.unsigned_abs()) {
-        Ok(a) if a < POW10.len() => Some(if k >= 0 { m * POW10[a] } else { m / POW10[a] }),
-        _ => None,
-    }
+    let p = *POW10.get(usize::try_from(k.unsigned_abs()).ok()?)?;
+    Some((i, if k >= 0 { m * p } else { m / p }))
 }
 
 #[cfg(test)]
