@@ -5,9 +5,9 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use abscomp::compensate::{Compensator, Mode, Settings, DEFAULT_MAX_CORRECTION_DEG};
+use abscomp::compensate::{Mode, DEFAULT_MAX_CORRECTION_DEG};
 
-use super::io::{load_params, load_robot, read_joint_rows};
+use super::io::{load_compensator, read_joint_rows};
 
 /// Arguments of `abscomp compensate`.
 #[derive(clap::Args, Debug)]
@@ -28,19 +28,12 @@ pub struct Args {
 
 /// Reads `q1..q6` (deg) on stdin; writes the compensated joints, residuals and a status.
 pub fn run(args: Args) -> Result<ExitCode> {
-    anyhow::ensure!(
-        args.max_correction_deg.is_finite() && args.max_correction_deg > 0.0,
-        "--max-correction-deg must be a positive number of degrees, got {}",
-        args.max_correction_deg
-    );
-    let robot = load_robot(args.robot.as_deref())?;
-    let params = load_params(&args.params)?;
-    let settings = Settings {
-        mode: args.mode,
-        max_correction_deg: args.max_correction_deg,
-        ..Settings::default()
-    };
-    let comp = Compensator::new(&robot, &params, settings);
+    let comp = load_compensator(
+        &args.params,
+        args.robot.as_deref(),
+        args.mode,
+        args.max_correction_deg,
+    )?;
     let rows = read_joint_rows(std::io::stdin().lock())?;
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());

@@ -1,9 +1,11 @@
-//! Shared CLI plumbing: loading the robot and parameter files, reading joint CSV.
+//! Shared CLI plumbing: loading the robot and parameter files, building the compensator,
+//! reading joint CSV.
 
 use anyhow::{Context, Result};
 use std::io::Read;
 use std::path::Path;
 
+use abscomp::compensate::{Compensator, Mode, Settings};
 use abscomp::config::ParamFile;
 use abscomp::kinematics::RobotModel;
 use abscomp::lines::LineIndex;
@@ -19,6 +21,28 @@ pub fn load_robot(path: Option<&Path>) -> Result<RobotModel> {
 /// A parameter file, refused with its reason.
 pub fn load_params(path: &Path) -> Result<ParamFile> {
     Ok(ParamFile::load(path)?)
+}
+
+/// The compensator of `--params`, `--robot`, `--mode` and `--max-correction-deg` (a
+/// positive number of degrees).
+pub fn load_compensator(
+    params: &Path,
+    robot: Option<&Path>,
+    mode: Mode,
+    max_correction_deg: f64,
+) -> Result<Compensator> {
+    anyhow::ensure!(
+        max_correction_deg.is_finite() && max_correction_deg > 0.0,
+        "--max-correction-deg must be a positive number of degrees, got {max_correction_deg}"
+    );
+    let robot = load_robot(robot)?;
+    let params = load_params(params)?;
+    let settings = Settings {
+        mode,
+        max_correction_deg,
+        ..Settings::default()
+    };
+    Ok(Compensator::new(&robot, &params, settings))
 }
 
 /// One joint row of an input CSV, or the reason it is malformed.

@@ -11,13 +11,13 @@ use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use abscomp::compensate::{Compensator, Mode, Settings, DEFAULT_MAX_CORRECTION_DEG};
+use abscomp::compensate::{Mode, DEFAULT_MAX_CORRECTION_DEG};
 use abscomp::rapid::{
     Event, Policy, RewriteOptions, StreamRewriter, DEFAULT_DECIMALS, DEFAULT_MAX_STATEMENT_BYTES,
     MAX_DECIMALS, MIN_DECIMALS,
 };
 
-use super::io::{load_params, load_robot};
+use super::io::load_compensator;
 
 /// Bytes read from the input per call.
 const CHUNK_BYTES: usize = 64 * 1024;
@@ -136,22 +136,12 @@ enum Sink {
 
 /// Rewrites the program; prints a one-line summary on stderr.
 pub fn run(args: Args) -> Result<ExitCode> {
-    anyhow::ensure!(
-        args.max_correction_deg.is_finite() && args.max_correction_deg > 0.0,
-        "--max-correction-deg must be a positive number of degrees, got {}",
-        args.max_correction_deg
-    );
-    let robot = load_robot(args.robot.as_deref())?;
-    let params = load_params(&args.params)?;
-    let comp = Compensator::new(
-        &robot,
-        &params,
-        Settings {
-            mode: args.mode,
-            max_correction_deg: args.max_correction_deg,
-            ..Settings::default()
-        },
-    );
+    let comp = load_compensator(
+        &args.params,
+        args.robot.as_deref(),
+        args.mode,
+        args.max_correction_deg,
+    )?;
     let options = RewriteOptions {
         policy: args.policy,
         decimals: args.decimals,

@@ -16,7 +16,7 @@ use crate::rapid::AxisTexts;
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AuditRecord<'a> {
     /// When it was rewritten, RFC 3339 UTC with milliseconds.
-    pub time: String,
+    pub time: &'a str,
     /// The session number (counts from 1 since the daemon started).
     pub session: u64,
     /// The sender's address.
@@ -121,8 +121,9 @@ mod tests {
         let log = AuditLog::open(&path).unwrap();
         let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
         let new = AxisTexts::from_strs(&["1.0001", "2", "3", "4", "5", "6.0002"]);
+        let time = rfc3339_utc(SystemTime::now());
         let rec = AuditRecord {
-            time: rfc3339_utc(SystemTime::now()),
+            time: &time,
             session: 3,
             peer: "127.0.0.1:4000",
             line: 17,

@@ -458,7 +458,7 @@ impl Uplink {
         for ev in &self.events {
             match ev {
                 Event::Rewritten(c) => records.push(AuditRecord {
-                    time: time.clone(),
+                    time: &time,
                     session: self.ctx.id,
                     peer: &self.ctx.peer,
                     line: c.line,

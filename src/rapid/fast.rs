@@ -9,7 +9,7 @@
 //! (a statement split across chunks takes the token path).
 
 use super::jointtarget::{JointLiteral, NumLit};
-use super::lexer::number_at;
+use super::lexer::{is_blank, number_at};
 use super::number::{fast_prefix, parse_number};
 
 /// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
@@ -82,10 +82,7 @@ impl Reader<'_> {
 
     /// Skips the lexer's white space.
     fn blanks(&mut self) {
-        while matches!(
-            self.peek(),
-            Some(b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c)
-        ) {
+        while self.peek().is_some_and(is_blank) {
             self.at += 1;
         }
     }
@@ -139,10 +136,10 @@ impl Reader<'_> {
         };
         self.at += n;
         // A number must be followed by a separator, not by a name or another number.
-        if !matches!(
-            self.peek(),
-            Some(b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c | b',' | b']')
-        ) {
+        if !self
+            .peek()
+            .is_some_and(|c| is_blank(c) || c == b',' || c == b']')
+        {
             return None;
         }
         Some(NumLit {

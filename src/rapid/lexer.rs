@@ -133,8 +133,9 @@ impl Lexer {
         self.col
     }
 
-    /// Moves past `bytes`, which follow the last token and are all ASCII (the fast path of
-    /// [`super::fast`] has read them).
+    /// Moves past `bytes`, which follow the last token and are all ASCII (a run of blanks,
+    /// or a statement the fast path of [`super::fast`] has read): after the last newline,
+    /// one column a byte.
     pub fn skip_ascii(&mut self, bytes: &[u8]) {
         self.pos += bytes.len() as u64;
         match bytes.iter().rposition(|&c| c == b'\n') {
@@ -194,23 +195,14 @@ impl Lexer {
             };
             match self.state {
                 State::Space => match b {
-                    b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c => {
+                    _ if is_blank(b) => {
                         // Runs of blanks are common: skip them without the state match.
                         let blanks = &buf[i..];
                         let run = blanks
                             .iter()
-                            .position(|c| !matches!(c, b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c))
+                            .position(|&c| !is_blank(c))
                             .unwrap_or(blanks.len());
-                        let blanks = &blanks[..run];
-                        // Blanks are ASCII: after the last newline, one column each.
-                        self.pos += run as u64;
-                        match blanks.iter().rposition(|&c| c == b'\n') {
-                            Some(last) => {
-                                self.line += blanks.iter().filter(|&&c| c == b'\n').count() as u64;
-                                self.col = (run - last) as u64;
-                            }
-                            None => self.col += run as u64,
-                        }
+                        self.skip_ascii(&blanks[..run]);
                     }
                     b'!' => {
                         self.state = State::Comment;
@@ -399,6 +391,11 @@ impl Lexer {
             State::Colon => Some(self.token(TokKind::Punct(b':'))),
         }
     }
+}
+
+/// Whether `b` is white space between tokens.
+pub(crate) fn is_blank(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\r' | b'\n' | 0x0b | 0x0c)
 }
 
 /// The length of the number literal at the start of `bytes` (which starts with a digit)
