@@ -19,18 +19,35 @@ pub(crate) struct FastMove {
     pub lit: JointLiteral,
     /// Bytes after the keyword through the `;`.
     pub len: usize,
+    /// Line feeds in those bytes.
+    pub newlines: u64,
+    /// Offset of the last line feed in those bytes, if any.
+    pub last_newline: Option<usize>,
 }
 
 /// Reads `bytes` (which follow a `MoveAbsJ` keyword ending at absolute offset `origin`, at
 /// `line` and `col`) through the statement's `;`, if it is a literal target in plain text.
 pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastMove> {
-    let semi = bytes.iter().position(|&b| b == b';')?;
-    let text = &bytes[..=semi];
-    // Comments and strings (which could hide or hold a `;`) and non-ASCII text (whose
-    // columns count characters) are the token path's.
-    if !text.iter().all(|&b| b.is_ascii() && b != b'!' && b != b'"') {
-        return None;
+    // One pass to the `;`, counting lines. Comments and strings (which could hide or hold
+    // a `;`) and non-ASCII text (whose columns count characters) are the token path's.
+    let mut newlines = 0;
+    let mut last_newline = None;
+    let mut semi = None;
+    for (i, &b) in bytes.iter().enumerate() {
+        match b {
+            b';' => {
+                semi = Some(i);
+                break;
+            }
+            b'\n' => {
+                newlines += 1;
+                last_newline = Some(i);
+            }
+            b'!' | b'"' | 0x80.. => return None,
+            _ => {}
+        }
     }
+    let text = &bytes[..=semi?];
     let mut r = Reader { text, at: 0 };
     r.blanks();
     let open = r.at;
@@ -66,6 +83,8 @@ pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option
             eax,
         },
         len: text.len(),
+        newlines,
+        last_newline,
     })
 }
 
@@ -176,6 +195,19 @@ mod tests {
         assert_eq!((m.lit.rax[0].start, m.lit.rax[0].end), (103, 107));
         assert_eq!((m.lit.rax[2].start, m.lit.rax[2].end), (112, 115));
         assert_eq!(m.lit.eax[1].value, 9e9);
+    }
+
+    #[test]
+    fn counts_the_line_feeds_up_to_the_semicolon() {
+        let text = b"\n  [[1,2,3,4,5,6],\n[9E9,9E9,9E9,9E9,9E9,9E9]], v100,\r\n fine, tool0;\nx\n";
+        let m = moveabsj(text, 0, 4, 9).unwrap();
+        assert_eq!(m.len, text.len() - 3);
+        assert_eq!(m.newlines, 3);
+        assert_eq!(m.last_newline, Some(53));
+        assert_eq!(text[53], b'\n');
+        assert_eq!((m.lit.line, m.lit.col), (5, 3));
+        let one = moveabsj(b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, z1, t;", 0, 1, 1).unwrap();
+        assert_eq!((one.newlines, one.last_newline), (0, None));
     }
 
     #[test]

@@ -137,13 +137,21 @@ impl Lexer {
     /// or a statement the fast path of [`super::fast`] has read): after the last newline,
     /// one column a byte.
     pub fn skip_ascii(&mut self, bytes: &[u8]) {
-        self.pos += bytes.len() as u64;
-        match bytes.iter().rposition(|&c| c == b'\n') {
+        let newlines = bytes.iter().filter(|&&c| c == b'\n').count() as u64;
+        let last = bytes.iter().rposition(|&c| c == b'\n');
+        self.skip_ascii_counted(bytes.len(), newlines, last);
+    }
+
+    /// [`Lexer::skip_ascii`] for `len` bytes whose line feeds the caller has counted:
+    /// `newlines` of them, the last at offset `last_newline`.
+    pub fn skip_ascii_counted(&mut self, len: usize, newlines: u64, last_newline: Option<usize>) {
+        self.pos += len as u64;
+        match last_newline {
             Some(last) => {
-                self.line += bytes.iter().filter(|&&c| c == b'\n').count() as u64;
-                self.col = (bytes.len() - last) as u64;
+                self.line += newlines;
+                self.col = (len - last) as u64;
             }
-            None => self.col += bytes.len() as u64,
+            None => self.col += len as u64,
         }
     }
 

@@ -123,10 +123,17 @@ struct LineCount {
 impl LineCount {
     fn note(&mut self, bytes: &[u8]) {
         if let Some(&last) = bytes.last() {
-            self.newlines += bytes.iter().filter(|&&b| b == b'\n').count() as u64;
-            self.any = true;
-            self.last_nl = last == b'\n';
+            let newlines = bytes.iter().filter(|&&b| b == b'\n').count() as u64;
+            self.note_counted(newlines, last == b'\n');
         }
+    }
+
+    /// Notes some (at least one) bytes holding `newlines` line feeds, the last byte one
+    /// if `ends_with_newline`.
+    fn note_counted(&mut self, newlines: u64, ends_with_newline: bool) {
+        self.newlines += newlines;
+        self.any = true;
+        self.last_nl = ends_with_newline;
     }
 
     fn line(&self) -> u64 {
@@ -676,13 +683,16 @@ impl StreamRewriter {
             self.plan = plan;
             return false;
         }
-        let skipped = self.buf.get(a..a + m.len).unwrap_or(&[]);
-        self.lexer.skip_ascii(skipped);
+        self.lexer
+            .skip_ascii_counted(m.len, m.newlines, m.last_newline);
         self.statements += 1;
         self.depth = 0;
         self.other_decl = false;
         self.param_type = false;
-        self.emit_plan(kw.start, end, plan, out, events, scanned);
+        self.emit_upto(kw.start, out);
+        // The keyword holds no line feed, and the statement ends with its `;`.
+        self.lines.note_counted(m.newlines, false);
+        self.emit_counted(kw.start, end, plan, out, events, scanned);
         true
     }
 
@@ -692,7 +702,7 @@ impl StreamRewriter {
         &mut self,
         start: u64,
         end: u64,
-        mut plan: Plan,
+        plan: Plan,
         out: &mut Vec<u8>,
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
@@ -702,7 +712,21 @@ impl StreamRewriter {
         // its `;` either way: the output has the lines of the original span.
         let whole = &self.buf[(start - self.origin) as usize..(end - self.origin) as usize];
         self.lines.note(whole);
-        out.reserve(whole.len() + plan.text.len());
+        self.emit_counted(start, end, plan, out, events, scanned);
+    }
+
+    /// [`StreamRewriter::emit_plan`] once everything before `start` is emitted and the
+    /// statement's lines are counted.
+    fn emit_counted(
+        &mut self,
+        start: u64,
+        end: u64,
+        mut plan: Plan,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) {
+        out.reserve((end - start) as usize + plan.text.len());
         let mut pos = start;
         for &(s, e, ta, tb) in &plan.replacements {
             let a = (pos - self.origin) as usize;
