@@ -25,76 +25,85 @@ pub struct Lu6 {
 impl Lu6 {
     /// Factors `a`; `None` if it is singular (a zero pivot) or not finite.
     pub fn new(a: &Matrix6<f64>) -> Option<Lu6> {
-        // `u` is eliminated over whole rows (its entries left of the diagonal are exact
-        // zeros, so full-width updates are correct and unroll); `l` collects the
-        // multipliers, and both are packed into one matrix at the end.
-        let mut u = [[0.0; 6]; 6];
-        for (r, row) in u.iter_mut().enumerate() {
+        let mut lu = Lu6 {
+            lu: [[0.0; 6]; 6],
+            inv_diag: [0.0; 6],
+            perm: [0, 1, 2, 3, 4, 5],
+        };
+        for (r, row) in lu.lu.iter_mut().enumerate() {
             for (c, v) in row.iter_mut().enumerate() {
                 *v = a[(r, c)];
             }
         }
-        let mut l = [[0.0; 6]; 6];
-        let mut perm = [0, 1, 2, 3, 4, 5];
-        let mut inv_diag = [0.0; 6];
-        for k in 0..6 {
-            let mut p = k;
-            for r in k + 1..6 {
-                if u[r][k].abs() > u[p][k].abs() {
-                    p = r;
-                }
-            }
-            let pivot = u[p][k];
-            if pivot == 0.0 || !pivot.is_finite() {
-                return None;
-            }
-            u.swap(k, p);
-            l.swap(k, p);
-            perm.swap(k, p);
-            let inv = 1.0 / pivot;
-            inv_diag[k] = inv;
-            let top = u[k];
-            for r in k + 1..6 {
-                let f = u[r][k] * inv;
-                l[r][k] = f;
-                for c in 0..6 {
-                    u[r][c] -= f * top[c];
-                }
-                u[r][k] = 0.0;
+        let ok = lu.eliminate::<0>()
+            && lu.eliminate::<1>()
+            && lu.eliminate::<2>()
+            && lu.eliminate::<3>()
+            && lu.eliminate::<4>()
+            && lu.eliminate::<5>();
+        (ok && lu.lu.iter().flatten().all(|v| v.is_finite())).then_some(lu)
+    }
+
+    /// Elimination step `K` in place: the largest pivot of column `K` at or below row `K`
+    /// is exchanged into row `K`, and the rows below are eliminated right of the pivot
+    /// column, which keeps `L`'s multipliers. `false` on a zero or non-finite pivot. A
+    /// constant `K` lets the loops unroll.
+    #[inline(always)]
+    fn eliminate<const K: usize>(&mut self) -> bool {
+        let m = &mut self.lu;
+        let mut p = K;
+        let mut best = m[K][K].abs();
+        for (r, row) in m.iter().enumerate().skip(K + 1) {
+            if row[K].abs() > best {
+                best = row[K].abs();
+                p = r;
             }
         }
-        for r in 1..6 {
-            u[r][..r].copy_from_slice(&l[r][..r]);
+        if p != K {
+            m.swap(K, p);
+            self.perm.swap(K, p);
         }
-        if !u.iter().flatten().all(|v| v.is_finite()) {
-            return None;
+        let pivot = m[K][K];
+        if pivot == 0.0 || !pivot.is_finite() {
+            return false;
         }
-        Some(Lu6 {
-            lu: u,
-            inv_diag,
-            perm,
-        })
+        let inv = 1.0 / pivot;
+        self.inv_diag[K] = inv;
+        let top = m[K];
+        for row in m.iter_mut().skip(K + 1) {
+            let f = row[K] * inv;
+            for c in K + 1..6 {
+                row[c] -= f * top[c];
+            }
+            row[K] = f;
+        }
+        true
     }
 
     /// The solution `x` of `a x = b`.
     pub fn solve(&self, b: &Vector6<f64>) -> Vector6<f64> {
+        // Fixed bounds with masks, so that both substitutions unroll completely.
         let mut y = [0.0; 6];
         for r in 0..6 {
-            let mut v = b[self.perm[r]];
-            for c in 0..r {
-                v -= self.lu[r][c] * y[c];
+            let mut v = b[self.perm[r] % 6];
+            for c in 0..6 {
+                if c < r {
+                    v -= self.lu[r][c] * y[c];
+                }
             }
             y[r] = v;
         }
-        let mut x = Vector6::zeros();
+        let mut x = [0.0; 6];
         for r in (0..6).rev() {
             let mut v = y[r];
-            for c in r + 1..6 {
-                v -= self.lu[r][c] * x[c];
+            for c in 0..6 {
+                if c > r {
+                    v -= self.lu[r][c] * x[c];
+                }
             }
             x[r] = v * self.inv_diag[r];
         }
-        x
+        Vector6::from(x)
     }
 
     /// `a⁻¹`.
@@ -196,6 +205,20 @@ mod tests {
         zero_column.set_column(3, &Vector6::zeros());
         assert!(Lu6::new(&zero_column).is_none());
         assert!(Lu6::new(&Matrix6::from_element(f64::NAN)).is_none());
+        // Matrices that exchange rows at different steps, against nalgebra's LU.
+        for seed in 1..40u64 {
+            let mut s = seed;
+            let a = Matrix6::from_fn(|_, _| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            });
+            let ours = Lu6::new(&a).unwrap().solve(&b);
+            let theirs = a.lu().solve(&b).unwrap();
+            assert!((ours - theirs).amax() < 1e-9 * theirs.amax(), "seed {seed}");
+            assert!((a * ours - b).amax() < 1e-9, "seed {seed}");
+        }
     }
 
     #[test]
