@@ -60,13 +60,20 @@ pub enum Mode {
     Paper,
 }
 
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+impl Mode {
+    /// Its name in files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
             Mode::Pose => "pose",
             Mode::Position => "position",
             Mode::Paper => "paper",
-        })
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 

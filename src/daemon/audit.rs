@@ -75,12 +75,109 @@ impl AuditLog {
             .file
             .lock()
             .map_err(|_| std::io::Error::other("audit log lock poisoned"))?;
+        let mut line = Vec::with_capacity(320);
         for r in records {
-            serde_json::to_writer(&mut *file, r)?;
-            file.write_all(b"\n")?;
+            line.clear();
+            r.write_json_line(&mut line);
+            file.write_all(&line)?;
         }
         file.flush()
     }
+}
+
+impl AuditRecord<'_> {
+    /// Appends the record as one line of JSON (the object `serde_json` would write for
+    /// it, then a line feed): written by hand because the daemon writes one per target.
+    pub fn write_json_line(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(b"{\"time\":");
+        json_str(self.time, out);
+        out.extend_from_slice(b",\"session\":");
+        push_display(self.session, out);
+        out.extend_from_slice(b",\"peer\":");
+        json_str(self.peer, out);
+        out.extend_from_slice(b",\"line\":");
+        push_display(self.line, out);
+        out.extend_from_slice(b",\"column\":");
+        push_display(self.column, out);
+        out.extend_from_slice(b",\"name\":");
+        match self.name {
+            Some(n) => json_str(n, out),
+            None => out.extend_from_slice(b"null"),
+        }
+        for (key, texts) in [("old_rax", self.old_rax), ("new_rax", self.new_rax)] {
+            out.extend_from_slice(b",\"");
+            out.extend_from_slice(key.as_bytes());
+            out.extend_from_slice(b"\":[");
+            for (k, t) in texts.iter().enumerate() {
+                if k > 0 {
+                    out.push(b',');
+                }
+                json_str(t, out);
+            }
+            out.push(b']');
+        }
+        out.extend_from_slice(b",\"residual_mm\":");
+        json_f64(self.residual_mm, out);
+        out.extend_from_slice(b",\"orientation_residual_rad\":");
+        json_f64(self.orientation_residual_rad, out);
+        out.extend_from_slice(b",\"params_sha256\":");
+        json_str(self.params_sha256, out);
+        out.extend_from_slice(b",\"mode\":");
+        json_str(self.mode.as_str(), out);
+        out.extend_from_slice(b"}\n");
+    }
+}
+
+/// Appends `v`'s `Display` text.
+fn push_display(v: impl std::fmt::Display, out: &mut Vec<u8>) {
+    // Writing to a `Vec` cannot fail.
+    let _ = write!(out, "{v}");
+}
+
+/// Appends `v` as a JSON number (shortest round-trip digits, exponent form), or `null` if
+/// it is not finite, as `serde_json` does.
+fn json_f64(v: f64, out: &mut Vec<u8>) {
+    if v.is_finite() {
+        let _ = write!(out, "{v:e}");
+    } else {
+        out.extend_from_slice(b"null");
+    }
+}
+
+/// Appends `s` as a JSON string: `"` and `\` escaped, control characters as `\u00XX`.
+fn json_str(s: &str, out: &mut Vec<u8>) {
+    out.push(b'"');
+    let bytes = s.as_bytes();
+    // The usual case (digits, names, addresses, hex) needs no escape: one branch-free scan.
+    let plain = bytes
+        .iter()
+        .fold(true, |ok, &b| ok & (b >= 0x20) & (b != b'"') & (b != b'\\'));
+    if plain {
+        out.extend_from_slice(bytes);
+        out.push(b'"');
+        return;
+    }
+    let mut from = 0;
+    for (i, &b) in bytes.iter().enumerate() {
+        let escape: &[u8] = match b {
+            b'"' => b"\\\"",
+            b'\\' => b"\\\\",
+            b'\n' => b"\\n",
+            b'\r' => b"\\r",
+            b'\t' => b"\\t",
+            0x00..=0x1f => b"",
+            _ => continue,
+        };
+        out.extend_from_slice(&bytes[from..i]);
+        if escape.is_empty() {
+            let _ = write!(out, "\\u{b:04x}");
+        } else {
+            out.extend_from_slice(escape);
+        }
+        from = i + 1;
+    }
+    out.extend_from_slice(&bytes[from..]);
+    out.push(b'"');
 }
 
 /// `t` as RFC 3339 UTC with milliseconds, e.g. `2026-12-13T09:42:06.123Z`: the project's
@@ -112,6 +209,41 @@ mod tests {
             rfc3339_utc(at(4_107_542_399, 0)),
             "2100-02-28T23:59:59.000Z"
         );
+    }
+
+    #[test]
+    fn hand_written_json_equals_serde_json() {
+        let old = AxisTexts::from_strs(&["- 1", "+2.5", "3E+1", "\t4", ".5", "6."]);
+        let new = AxisTexts::from_strs(&["-1.0001", "2.5", "30", "4", "0.5", "6"]);
+        let odd = "a\"b\\c\nd\re\tf\u{1}g\u{1f}é€";
+        for (name, peer, residual, orientation, mode) in [
+            (Some("j1"), "127.0.0.1:4000", 1e-7, 2.5e-9, Mode::Pose),
+            (None, "[::1]:5", 0.0, 1.0 / 3.0, Mode::Position),
+            (Some(odd), odd, 123456.789, f64::NAN, Mode::Paper),
+            (Some(""), "", -0.0, f64::INFINITY, Mode::Pose),
+        ] {
+            let rec = AuditRecord {
+                time: "2026-12-13T09:42:06.123Z",
+                session: u64::MAX,
+                peer,
+                line: 17,
+                column: 0,
+                name,
+                old_rax: &old,
+                new_rax: &new,
+                residual_mm: residual,
+                orientation_residual_rad: orientation,
+                params_sha256: "ab01",
+                mode,
+            };
+            let mut ours = Vec::new();
+            rec.write_json_line(&mut ours);
+            assert!(ours.ends_with(b"}\n"));
+            assert_eq!(ours.iter().filter(|b| **b == b'\n').count(), 1);
+            let ours: serde_json::Value = serde_json::from_slice(&ours).unwrap();
+            let theirs = serde_json::to_value(&rec).unwrap();
+            assert_eq!(ours, theirs, "{name:?}");
+        }
     }
 
     #[test]
