@@ -92,13 +92,13 @@ impl AuditRecord<'_> {
         out.extend_from_slice(b"{\"time\":");
         json_str(self.time, out);
         out.extend_from_slice(b",\"session\":");
-        push_display(self.session, out);
+        push_u64(self.session, out);
         out.extend_from_slice(b",\"peer\":");
         json_str(self.peer, out);
         out.extend_from_slice(b",\"line\":");
-        push_display(self.line, out);
+        push_u64(self.line, out);
         out.extend_from_slice(b",\"column\":");
-        push_display(self.column, out);
+        push_u64(self.column, out);
         out.extend_from_slice(b",\"name\":");
         match self.name {
             Some(n) => json_str(n, out),
@@ -128,17 +128,16 @@ impl AuditRecord<'_> {
     }
 }
 
-/// Appends `v`'s `Display` text.
-fn push_display(v: impl std::fmt::Display, out: &mut Vec<u8>) {
-    // Writing to a `Vec` cannot fail.
-    let _ = write!(out, "{v}");
+/// Appends the decimal digits of `v`.
+fn push_u64(v: u64, out: &mut Vec<u8>) {
+    out.extend_from_slice(itoa::Buffer::new().format(v).as_bytes());
 }
 
-/// Appends `v` as a JSON number (shortest round-trip digits, exponent form), or `null` if
+/// Appends `v` as a JSON number (the shortest digits that read back as `v`), or `null` if
 /// it is not finite, as `serde_json` does.
 fn json_f64(v: f64, out: &mut Vec<u8>) {
     if v.is_finite() {
-        let _ = write!(out, "{v:e}");
+        out.extend_from_slice(zmij::Buffer::new().format_finite(v).as_bytes());
     } else {
         out.extend_from_slice(b"null");
     }
@@ -170,7 +169,10 @@ fn json_str(s: &str, out: &mut Vec<u8>) {
         };
         out.extend_from_slice(&bytes[from..i]);
         if escape.is_empty() {
-            let _ = write!(out, "\\u{b:04x}");
+            const HEX: &[u8; 16] = b"0123456789abcdef";
+            out.extend_from_slice(b"\\u00");
+            out.push(HEX[usize::from(b >> 4)]);
+            out.push(HEX[usize::from(b & 15)]);
         } else {
             out.extend_from_slice(escape);
         }
