@@ -355,3 +355,67 @@ fn the_fast_and_the_token_path_agree_on_every_sample() {
     }
     assert!(rewritten > 50, "{rewritten}");
 }
+
+/// Declarations of every form the token path knows, and targets a compensator refuses:
+/// fed whole (plain `CONST`/`VAR` declarations with a literal are read straight from the
+/// bytes) and byte by byte (all through tokens), the same output, events and errors.
+#[test]
+fn declarations_agree_between_the_fast_and_the_token_path() {
+    let lit = |q: &str| format!("[[{q}],[9E9,9E9,9E9,9E9,9E9,9E9]]");
+    let good = lit("10,20,-10,30,40,15");
+    let far = lit("10,20,-10,30,40,400");
+    let body = [
+        format!("CONST jointtarget a := {good};"),
+        format!("var  jointtarget b:={good} ;"),
+        format!("LOCAL CONST jointtarget c :=\r\n  {good};"),
+        format!(
+            "TASK VAR JointTarget d := {};",
+            lit("1, - 2,+3,.5,5.,245E-2")
+        ),
+        format!("LOCAL\nCONST\njointtarget\ne\n:=\n{good}\n;"),
+        format!("PERS jointtarget f := {good};"),
+        format!("CONST jointtarget g{{2}} := [{good},{good}];"),
+        "VAR jointtarget h;".to_string(),
+        "VAR jointtarget i := CJointT();".to_string(),
+        format!("CONST jointtarget j := {good}; ! after"),
+        format!("CONST jointtarget k := {good}; CONST jointtarget l := {good};"),
+        format!("CONST jointtarget mm := {good}; MoveAbsJ mm, v100, fine, tool0;"),
+        format!("CONST jointtarget n := {good}; ! \"quoted\" é"),
+    ];
+    let comp = table_ii();
+    for (with_far, expect_error) in [(false, false), (true, true)] {
+        let mut src = String::from("MODULE Decls\n");
+        for (k, line) in body.iter().enumerate() {
+            src.push_str(&format!("  {line}\n"));
+            if with_far && k == 3 {
+                src.push_str(&format!("  CONST jointtarget z := {far};\n"));
+            }
+        }
+        src.push_str("  PROC main()\n    MoveAbsJ a, v100, fine, tool0;\n  ENDPROC\nENDMODULE\n");
+        let src = src.into_bytes();
+        let every_byte: Vec<usize> = (1..src.len()).collect();
+        for policy in [Policy::Reject, Policy::Warn] {
+            let o = RewriteOptions {
+                policy,
+                ..RewriteOptions::default()
+            };
+            let whole = run_chunked(&src, &[], &comp, o);
+            let bytewise = run_chunked(&src, &every_byte, &comp, o);
+            assert_eq!(whole, bytewise, "far {with_far} {policy:?}");
+            assert_eq!(
+                whole.error.is_some(),
+                expect_error || policy == Policy::Reject
+            );
+            if !expect_error && policy == Policy::Warn {
+                // a–e, j, k, l, mm, n and the two of g: twelve literals (f is PERS, and
+                // also rewritten, with a finding).
+                let rewritten = whole
+                    .events
+                    .iter()
+                    .filter(|e| matches!(e, abscomp::rapid::Event::Rewritten(_)))
+                    .count();
+                assert_eq!(rewritten, 13, "{:?}", whole.events);
+            }
+        }
+    }
+}

@@ -28,17 +28,87 @@ pub(crate) struct FastMove {
 /// Reads `bytes` (which follow a `MoveAbsJ` keyword ending at absolute offset `origin`, at
 /// `line` and `col`) through the statement's `;`, if it is a literal target in plain text.
 pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastMove> {
-    // One pass to the `;`, counting lines. Comments and strings (which could hide or hold
-    // a `;`) and non-ASCII text (whose columns count characters) are the token path's.
+    let (semi, newlines, last_newline) = plain_statement(bytes)?;
+    let text = &bytes[..=semi];
+    let mut r = Reader { text, at: 0 };
+    let lit = r.literal(origin, line, col)?;
+    // The first argument ends here, at depth 0.
+    if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
+        return None;
+    }
+    Some(FastMove {
+        lit,
+        len: text.len(),
+        newlines,
+        last_newline,
+    })
+}
+
+/// `name := [[…],[…]];` after the `jointtarget` keyword of a declaration.
+#[derive(Debug)]
+pub(crate) struct FastDecl {
+    /// The declared name, offsets in the bytes after the keyword.
+    pub name: (usize, usize),
+    /// Its value.
+    pub lit: JointLiteral,
+    /// Bytes after the keyword through the `;`.
+    pub len: usize,
+    /// Line feeds in those bytes.
+    pub newlines: u64,
+    /// Offset of the last line feed in those bytes, if any.
+    pub last_newline: Option<usize>,
+}
+
+/// Reads `bytes` (which follow the `jointtarget` keyword of a declaration, ending at
+/// absolute offset `origin`, at `line` and `col`) through the `;`, if they are a name,
+/// `:=` and a literal value in plain text (no array, no other value).
+pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastDecl> {
+    let (semi, newlines, last_newline) = plain_statement(bytes)?;
+    let text = &bytes[..=semi];
+    let mut r = Reader { text, at: 0 };
+    // At least one blank: the keyword's token ended at a byte that is not a name's.
+    r.blanks();
+    let name_start = r.at;
+    if name_start == 0
+        || !r
+            .peek()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == b'_')
+    {
+        return None;
+    }
+    while r
+        .peek()
+        .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
+    {
+        r.at += 1;
+    }
+    let name = (name_start, r.at);
+    r.blanks();
+    r.expect(b':')?;
+    r.expect(b'=')?;
+    let lit = r.literal(origin, line, col)?;
+    if r.peek() != Some(b';') {
+        return None;
+    }
+    Some(FastDecl {
+        name,
+        lit,
+        len: text.len(),
+        newlines,
+        last_newline,
+    })
+}
+
+/// One pass to the statement's `;`: its offset, the line feeds before it and the offset of
+/// the last one. `None` if there is no `;` or the text before it is not plain: comments
+/// and strings (which could hide or hold a `;`) and non-ASCII text (whose columns count
+/// characters) are the token path's.
+fn plain_statement(bytes: &[u8]) -> Option<(usize, u64, Option<usize>)> {
     let mut newlines = 0;
     let mut last_newline = None;
-    let mut semi = None;
     for (i, &b) in bytes.iter().enumerate() {
         match b {
-            b';' => {
-                semi = Some(i);
-                break;
-            }
+            b';' => return Some((i, newlines, last_newline)),
             b'\n' => {
                 newlines += 1;
                 last_newline = Some(i);
@@ -47,45 +117,7 @@ pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option
             _ => {}
         }
     }
-    let text = &bytes[..=semi?];
-    let mut r = Reader { text, at: 0 };
-    r.blanks();
-    let open = r.at;
-    r.expect(b'[')?;
-    r.blanks();
-    r.expect(b'[')?;
-    let rax = r.six(origin)?;
-    r.blanks();
-    r.expect(b',')?;
-    r.blanks();
-    r.expect(b'[')?;
-    let eax = r.six(origin)?;
-    r.blanks();
-    r.expect(b']')?;
-    r.blanks();
-    // The first argument ends here, at depth 0.
-    if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
-        return None;
-    }
-    let before = &text[..open];
-    let (line, col) = match before.iter().rposition(|&c| c == b'\n') {
-        Some(last) => (
-            line + before.iter().filter(|&&c| c == b'\n').count() as u64,
-            (open - last) as u64,
-        ),
-        None => (line, col + open as u64),
-    };
-    Some(FastMove {
-        lit: JointLiteral {
-            line,
-            col,
-            rax,
-            eax,
-        },
-        len: text.len(),
-        newlines,
-        last_newline,
-    })
+    None
 }
 
 /// A position in the statement's bytes.
@@ -95,6 +127,39 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
+    /// Blanks, then `[[six],[six]]` and the blanks after it. The literal's line and column
+    /// count from `line` and `col` at the start of the text.
+    fn literal(&mut self, origin: u64, line: u64, col: u64) -> Option<JointLiteral> {
+        self.blanks();
+        let open = self.at;
+        self.expect(b'[')?;
+        self.blanks();
+        self.expect(b'[')?;
+        let rax = self.six(origin)?;
+        self.blanks();
+        self.expect(b',')?;
+        self.blanks();
+        self.expect(b'[')?;
+        let eax = self.six(origin)?;
+        self.blanks();
+        self.expect(b']')?;
+        self.blanks();
+        let before = &self.text[..open];
+        let (line, col) = match before.iter().rposition(|&c| c == b'\n') {
+            Some(last) => (
+                line + before.iter().filter(|&&c| c == b'\n').count() as u64,
+                (open - last) as u64,
+            ),
+            None => (line, col + open as u64),
+        };
+        Some(JointLiteral {
+            line,
+            col,
+            rax,
+            eax,
+        })
+    }
+
     fn peek(&self) -> Option<u8> {
         self.text.get(self.at).copied()
     }
@@ -195,6 +260,40 @@ mod tests {
         assert_eq!((m.lit.rax[0].start, m.lit.rax[0].end), (103, 107));
         assert_eq!((m.lit.rax[2].start, m.lit.rax[2].end), (112, 115));
         assert_eq!(m.lit.eax[1].value, 9e9);
+    }
+
+    #[test]
+    fn reads_a_plain_declaration_with_its_name_and_literal() {
+        let text = b" Home_2 :=\n [[1,-2.5,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]] ;\nrest";
+        let d = declaration(text, 1000, 3, 20).unwrap();
+        assert_eq!(&text[d.name.0..d.name.1], b"Home_2");
+        assert_eq!(d.len, text.len() - 5);
+        assert_eq!((d.newlines, d.last_newline), (1, Some(10)));
+        assert_eq!((d.lit.line, d.lit.col), (4, 2));
+        assert_eq!(d.lit.rax[1].value, -2.5);
+        assert_eq!((d.lit.rax[1].start, d.lit.rax[1].end), (1016, 1020));
+        assert!(declaration(b" j:=[[1,2,3,4,5,6],[0,0,0,0,0,0]];", 0, 1, 1).is_some());
+    }
+
+    #[test]
+    fn leaves_every_other_declaration_to_the_token_path() {
+        let lit = "[[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+        for text in [
+            format!(" j{{2}} := [{lit},{lit}];"),
+            " j := CJointT();".to_string(),
+            " j;".to_string(),
+            format!(" j := {lit}, x;"),
+            format!(" j := {lit} ! note\n;"),
+            format!(" \"j\" := {lit};"),
+            format!(" 2j := {lit};"),
+            format!("j := {lit};"),
+            format!(" j : = {lit};"),
+            format!(" j := {lit}"),
+            format!(" jé := {lit};"),
+            format!(" j := [{lit}];"),
+        ] {
+            assert!(declaration(text.as_bytes(), 0, 1, 1).is_none(), "{text}");
+        }
     }
 
     #[test]

@@ -455,6 +455,9 @@ impl StreamRewriter {
                             return Ok(());
                         }
                         Some(Kw::JointTarget) if storage => {
+                            if self.fast_declaration(&t, comp, out, events, scanned) {
+                                return Ok(());
+                            }
                             self.mode = Mode::Decl;
                             self.toks.push(t);
                             return Ok(());
@@ -693,6 +696,104 @@ impl StreamRewriter {
         // The keyword holds no line feed, and the statement ends with its `;`.
         self.lines.note_counted(m.newlines, false);
         self.emit_counted(kw.start, end, plan, out, events, scanned);
+        true
+    }
+
+    /// A `CONST` or `VAR` jointtarget declaration with a literal value in plain text, whole
+    /// in the buffer, whose keywords up to `jointtarget` (`kw`) are held: planned and
+    /// emitted straight from the bytes ([`super::fast`]), as [`plan_declaration`] would.
+    /// `false` (nothing done) sends it through the token path: also every `PERS` (a
+    /// finding), array and error.
+    fn fast_declaration(
+        &mut self,
+        kw: &Token,
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> bool {
+        let mut storage = Storage::Var;
+        let mut local = false;
+        for t in &self.toks {
+            let w = tok_text(&self.buf, self.origin, t);
+            if w.eq_ignore_ascii_case(b"local") {
+                local = true;
+            } else if w.eq_ignore_ascii_case(b"const") {
+                storage = Storage::Const;
+            } else if w.eq_ignore_ascii_case(b"var") {
+                storage = Storage::Var;
+            } else if !w.eq_ignore_ascii_case(b"task") {
+                return false;
+            }
+        }
+        let a = (kw.end - self.origin) as usize;
+        let Some(rest) = self.buf.get(a..) else {
+            return false;
+        };
+        let Some(d) = fast::declaration(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
+            return false;
+        };
+        let end = kw.end + d.len as u64;
+        let (n0, n1) = d.name;
+        let Some(name) = rest
+            .get(n0..n1)
+            .filter(|n| n.len() <= MAX_NAME_BYTES)
+            .and_then(|n| std::str::from_utf8(n).ok())
+            .map(str::to_string)
+        else {
+            return false;
+        };
+        if end - self.hold_start > self.limit() {
+            return false;
+        }
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
+        let result = {
+            let cur = Cursor {
+                toks: &[],
+                i: 0,
+                text: &self.buf,
+                origin: self.origin,
+            };
+            let ctx = Ctx {
+                names: &mut self.names,
+                options: &self.options,
+                comp,
+            };
+            compensate_literal(&cur, &d.lit, Some(name.clone()), true, &ctx, &mut plan)
+        };
+        if result.is_err() {
+            self.plan = plan;
+            return false;
+        }
+        let module_local = local && !self.names.in_routine();
+        let key = name.clone().into_bytes();
+        self.names.declare(
+            &key,
+            Entry {
+                display: name,
+                storage,
+                literal: true,
+                dims: 0,
+                module_local,
+                decl_line: self.hold_line,
+                assigned_line: None,
+                used_line: None,
+            },
+        );
+        self.lexer
+            .skip_ascii_counted(d.len, d.newlines, d.last_newline);
+        self.statements += 1;
+        self.release();
+        self.depth = 0;
+        self.other_decl = false;
+        self.param_type = false;
+        self.emit_upto(self.hold_start, out);
+        let held = &self.buf[(self.hold_start - self.origin) as usize..a];
+        let newlines = held.iter().filter(|&&c| c == b'\n').count() as u64;
+        // The statement ends with its `;`.
+        self.lines.note_counted(newlines + d.newlines, false);
+        self.emit_counted(self.hold_start, end, plan, out, events, scanned);
         true
     }
 
