@@ -41,7 +41,17 @@ impl Lu6 {
             && lu.eliminate::<3>()
             && lu.eliminate::<4>()
             && lu.eliminate::<5>();
-        (ok && lu.lu.iter().flatten().all(|v| v.is_finite())).then_some(lu)
+        // `v * 0` is 0 for a finite `v` and NaN otherwise: one sum checks all 36.
+        let mut zero = 0.0;
+        for row in &lu.lu {
+            for v in row {
+                zero += v * 0.0;
+            }
+        }
+        if !(ok && zero == 0.0) {
+            return None;
+        }
+        Some(lu)
     }
 
     /// Elimination step `K` in place: the largest pivot of column `K` at or below row `K`

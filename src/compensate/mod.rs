@@ -231,10 +231,6 @@ struct Solved {
     residuals: Option<(f64, f64)>,
 }
 
-/// The LU factors of the flange Jacobian at the commanded joints (`None`: singular),
-/// computed once by whichever of the Newton solve and the wrist test needs them first.
-type StartLu = std::cell::OnceCell<Option<linalg::Lu6>>;
-
 /// The wrist-singular fallback's linearisation at the commanded joints: the prioritised
 /// step's matrices, kept for every iteration (the corrections are small, so they barely
 /// change) and the orientation freedom left once the point is matched, by strength.
@@ -330,18 +326,20 @@ impl Compensator {
             Mode::Position => self.position_solve(&q, &tq, &target_point),
             Mode::Pose => {
                 let start = self.actual.flange_and_jacobian_trig(&tq);
-                // Factored once, when first needed: a target already in place needs none.
-                let lu = StartLu::new();
-                match self.pose_solve(&q, &tq, &target, &start, &lu, true) {
+                // Factored once, for the Newton solve's first step and the wrist test
+                // (`None`: singular).
+                let lu = linalg::Lu6::new(&start.1);
+                let lu = lu.as_ref();
+                match self.pose_solve(&q, &tq, &target, &start, lu, true) {
                     Some(s) if self.within_correction(&q, &s.q) => s,
                     // Only a wrist singularity may trade orientation for position. At a
                     // shoulder or elbow singularity the full Newton result (too large) or its
                     // failure is kept, and the checks refuse it.
-                    _ if self.wrist_singular(&start.1, &lu) => {
+                    _ if self.wrist_singular(&start.1, lu) => {
                         self.singular_fallback(&q, &tq, &target, &target_point)
                     }
                     _ => self
-                        .pose_solve(&q, &tq, &target, &start, &lu, false)
+                        .pose_solve(&q, &tq, &target, &start, lu, false)
                         .unwrap_or(Solved {
                             q,
                             iterations: self.settings.max_iterations,
@@ -357,8 +355,7 @@ impl Compensator {
     /// Whether the weakest direction of the flange Jacobian `j` (with its LU factors, if it
     /// has them) moves mainly the wrist joints 4–6 (a wrist singularity) rather than the
     /// arm (shoulder or elbow).
-    fn wrist_singular(&self, j: &Matrix6<f64>, lu: &StartLu) -> bool {
-        let lu = lu.get_or_init(|| linalg::Lu6::new(j)).as_ref();
+    fn wrist_singular(&self, j: &Matrix6<f64>, lu: Option<&linalg::Lu6>) -> bool {
         let mut j = *j;
         // Make the rows comparable: translations (mm/rad) over a lever arm, rotations as is.
         for r in 0..3 {
@@ -421,7 +418,7 @@ impl Compensator {
         tq: &JointTrig,
         target: &Frame,
         start: &(Frame, Matrix6<f64>),
-        start_lu: &StartLu,
+        start_lu: Option<&linalg::Lu6>,
         give_up: bool,
     ) -> Option<Solved> {
         let tol = self.settings.tolerance_mm * 1e-2;
@@ -447,10 +444,7 @@ impl Compensator {
             let e_p = target.pos - f.pos;
             let e = Vector6::new(e_p.x, e_p.y, e_p.z, e_o.x, e_o.y, e_o.z);
             let dx = if it == 0 {
-                start_lu
-                    .get_or_init(|| linalg::Lu6::new(&j))
-                    .as_ref()?
-                    .solve(&e)
+                start_lu?.solve(&e)
             } else {
                 linalg::Lu6::new(&j)?.solve(&e)
             };

@@ -106,18 +106,56 @@ pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Opt
 fn plain_statement(bytes: &[u8]) -> Option<(usize, u64, Option<usize>)> {
     let mut newlines = 0;
     let mut last_newline = None;
-    for (i, &b) in bytes.iter().enumerate() {
+    let mut at = 0;
+    // Eight bytes at a time while none of them matters; byte by byte where one does.
+    let words = bytes.chunks_exact(8);
+    let rest = words.remainder();
+    for word in words {
+        let w = u64::from_le_bytes([
+            word[0], word[1], word[2], word[3], word[4], word[5], word[6], word[7],
+        ]);
+        if !matters(w) {
+            at += 8;
+            continue;
+        }
+        for &b in word {
+            match b {
+                b';' => return Some((at, newlines, last_newline)),
+                b'\n' => {
+                    newlines += 1;
+                    last_newline = Some(at);
+                }
+                b'!' | b'"' | 0x80.. => return None,
+                _ => {}
+            }
+            at += 1;
+        }
+    }
+    for &b in rest {
         match b {
-            b';' => return Some((i, newlines, last_newline)),
+            b';' => return Some((at, newlines, last_newline)),
             b'\n' => {
                 newlines += 1;
-                last_newline = Some(i);
+                last_newline = Some(at);
             }
             b'!' | b'"' | 0x80.. => return None,
             _ => {}
         }
+        at += 1;
     }
     None
+}
+
+/// Whether any of the eight bytes of `w` is `;`, a line feed, `!`, `"` or not ASCII.
+fn matters(w: u64) -> bool {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGHS: u64 = 0x8080_8080_8080_8080;
+    // Nonzero exactly when some byte of `w` equals `b` (the classic zero-byte test).
+    let has = |b: u8| {
+        let v = w ^ (ONES * u64::from(b));
+        v.wrapping_sub(ONES) & !v & HIGHS
+    };
+    (w & HIGHS) | has(b';') | has(b'\n') | has(b'!') | has(b'"') != 0
 }
 
 /// A position in the statement's bytes.
@@ -297,6 +335,36 @@ mod tests {
     }
 
     #[test]
+    fn the_word_test_finds_every_byte_that_matters() {
+        for b in 0..=255u8 {
+            let wanted = matches!(b, b';' | b'\n' | b'!' | b'"' | 0x80..);
+            for k in 0..8 {
+                let mut bytes = *b"abcdefgh";
+                bytes[k] = b;
+                assert_eq!(matters(u64::from_le_bytes(bytes)), wanted, "{b} at {k}");
+            }
+        }
+        assert!(!matters(u64::from_le_bytes(*b"[[1,2.5,")));
+        // Every position of the `;` and of a line feed, across word boundaries.
+        for n in 0..40 {
+            let mut text = vec![b' '; n];
+            text.push(b';');
+            assert_eq!(plain_statement(&text), Some((n, 0, None)), "{n}");
+            text[n / 2] = b'\n';
+            let want = if n / 2 == n {
+                None
+            } else {
+                Some((n, 1, Some(n / 2)))
+            };
+            if n > 0 {
+                assert_eq!(plain_statement(&text), want, "{n}");
+                text[n - 1] = b'"';
+                assert_eq!(plain_statement(&text), None, "{n}");
+            }
+        }
+    }
+
+    #[test]
     fn counts_the_line_feeds_up_to_the_semicolon() {
         let text = b"\n  [[1,2,3,4,5,6],\n[9E9,9E9,9E9,9E9,9E9,9E9]], v100,\r\n fine, tool0;\nx\n";
         let m = moveabsj(text, 0, 4, 9).unwrap();
@@ -327,7 +395,17 @@ mod tests {
         }
         assert_eq!(simple_number(b"12.5,"), Some((4, 12.5)));
         for t in [
-            "9E9", "9E+09", "9e+9", "1.5e3", "245E-2", "1E22", "1E-22", "3.25E-01",
+            "9E9",
+            "9E+09",
+            "9e+9",
+            "1.5e3",
+            "245E-2",
+            "1E22",
+            "1E-22",
+            "3.25E-01",
+            "1234567890123456",
+            "9007199254740992",
+            "0.000000000000000001",
         ] {
             let (n, v) = simple_number(t.as_bytes()).unwrap();
             assert_eq!((n, v), (t.len(), t.parse::<f64>().unwrap()), "{t}");
@@ -337,7 +415,8 @@ mod tests {
             "9E",
             "9E+",
             "9E1234",
-            "1234567890123456",
+            "9007199254740993",
+            "12345678901234567890",
             "1.2.3",
             "12x",
             "1_",

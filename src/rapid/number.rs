@@ -7,8 +7,10 @@ pub(crate) const POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
-/// Most significant digits the fast path takes: below 2^53, so the mantissa is exact.
-const FAST_DIGITS: usize = 15;
+/// Most digits the fast path reads: nineteen decimal digits always fit a `u64`.
+const FAST_DIGITS: usize = 19;
+/// Largest mantissa an `f64` holds exactly.
+const EXACT_MANTISSA: u64 = 1 << 53;
 
 /// The value of the unsigned literal `text`, or `None` if it is not a number.
 pub(crate) fn parse_number(text: &[u8]) -> Option<f64> {
@@ -19,40 +21,39 @@ pub(crate) fn parse_number(text: &[u8]) -> Option<f64> {
 }
 
 /// The number literal at the start of `bytes` by Clinger's fast path: `digits[.digits]`
-/// or `.digits`, then an optional `(E|e)[±]digits`, with at most [`FAST_DIGITS`]
-/// significant digits and a power of ten within ±22 of them. The mantissa and the power
-/// are exact, so one multiplication or division rounds correctly. Returns the length read
-/// and the value; `None` (for the standard parser) when the literal is longer, or its
-/// exponent is cut short (`9E`, `9E+`).
+/// or `.digits`, then an optional `(E|e)[±]digits`, with at most [`FAST_DIGITS`] digits
+/// whose value is at most 2^53, and a power of ten within ±22 of them. The mantissa and
+/// the power are exact, so one multiplication or division rounds correctly. Returns the
+/// length read and the value; `None` (for the standard parser) when the literal is longer,
+/// or its exponent is cut short (`9E`, `9E+`).
 pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
     let mut mantissa: u64 = 0;
-    let mut digits = 0usize;
-    let mut int_digits = 0usize;
-    let mut frac = 0i32;
-    let mut seen_dot = false;
     let mut i = 0;
-    while let Some(&c) = bytes.get(i) {
-        match c {
-            b'0'..=b'9' => {
-                if mantissa > 0 || c != b'0' {
-                    digits += 1;
-                }
-                mantissa = mantissa * 10 + u64::from(c - b'0');
-                if seen_dot {
-                    frac += 1;
-                } else {
-                    int_digits += 1;
-                }
-                if digits > FAST_DIGITS {
-                    return None;
-                }
-            }
-            b'.' if !seen_dot => seen_dot = true,
-            _ => break,
-        }
+    while let Some(d) = bytes
+        .get(i)
+        .map(|c| c.wrapping_sub(b'0'))
+        .filter(|d| *d < 10)
+    {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
         i += 1;
     }
-    if int_digits == 0 && frac == 0 {
+    let int_digits = i;
+    let mut frac = 0usize;
+    if bytes.get(i) == Some(&b'.') {
+        i += 1;
+        let start = i;
+        while let Some(d) = bytes
+            .get(i)
+            .map(|c| c.wrapping_sub(b'0'))
+            .filter(|d| *d < 10)
+        {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
+        frac = i - start;
+    }
+    let digits = int_digits + frac;
+    if digits == 0 || digits > FAST_DIGITS || mantissa > EXACT_MANTISSA {
         return None;
     }
     let mut exp = 0i32;
@@ -85,7 +86,7 @@ pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
         }
     }
     let m = mantissa as f64;
-    let k = exp - frac;
+    let k = exp - frac as i32;
     let p = *POW10.get(usize::try_from(k.unsigned_abs()).ok()?)?;
     Some((i, if k >= 0 { m * p } else { m / p }))
 }
@@ -121,6 +122,11 @@ mod tests {
             "1E-23",
             "3.14159265358979323846",
             "00012.5000",
+            "9007199254740992",
+            "9007199254740993",
+            "12345678901234567890",
+            "0.1234567890123456789",
+            "1.7976931348623157E308",
         ] {
             let want: Option<f64> = t.parse().ok();
             assert_eq!(parse_number(t.as_bytes()), want, "{t}");

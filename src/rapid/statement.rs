@@ -121,12 +121,13 @@ pub(crate) fn compensate_literal(
         let b = (b - cur.origin) as usize;
         cur.text.get(a..b).unwrap_or(&[])
     };
-    // The literal's text is checked for UTF-8 once; its numbers are slices of it.
-    let first = lit.rax[0].start;
-    let whole = std::str::from_utf8(bytes(first, lit.eax[5].end)).ok();
+    // The texts are checked for UTF-8 once (the robot axes', and when scanning, the
+    // external axes'); their numbers are slices of them.
     let texts = |nums: &[NumLit; 6]| {
+        let first = nums[0].start;
         let spans = nums.map(|n| ((n.start - first) as usize, (n.end - first) as usize));
-        whole
+        std::str::from_utf8(bytes(first, nums[5].end))
+            .ok()
             .and_then(|w| AxisTexts::from_spans(w, spans))
             .unwrap_or_else(|| {
                 let mut t = AxisTexts::with_capacity(64);
