@@ -12,6 +12,10 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use crate::compensate::Mode;
 use crate::rapid::AxisTexts;
 
+/// Bytes the audit log collects before it writes; each batch is flushed anyway. A
+/// daemon batch of 64 KiB of program holds a few hundred records of about 300 bytes.
+const AUDIT_BUFFER_BYTES: usize = 64 * 1024;
+
 /// One rewritten target.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AuditRecord<'a> {
@@ -56,7 +60,7 @@ impl AuditLog {
         let file = OpenOptions::new().create(true).append(true).open(path)?;
         Ok(AuditLog {
             path: path.to_path_buf(),
-            file: Mutex::new(BufWriter::new(file)),
+            file: Mutex::new(BufWriter::with_capacity(AUDIT_BUFFER_BYTES, file)),
         })
     }
 

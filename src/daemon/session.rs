@@ -30,7 +30,7 @@ use crate::config::daemon::Limits;
 use crate::rapid::{Event, RewriteError, StreamRewriter};
 
 /// Bytes asked of the kernel per read, in both directions.
-pub const READ_CHUNK_BYTES: usize = 16 * 1024;
+pub const READ_CHUNK_BYTES: usize = 64 * 1024;
 /// After its last line, how long the daemon keeps reading (and dropping) what the sender
 /// still sends, so that closing does not reset the connection before the sender has read
 /// that line.
