@@ -320,6 +320,25 @@ const SOUP: &[&str] = &[
     "\u{ff}",
 ];
 
+/// `src` fed whole and byte by byte under `policy`: asserts both runs are equal (output,
+/// events, error) and returns the whole one.
+fn whole_as_bytewise(
+    src: &[u8],
+    comp: &abscomp::compensate::Compensator,
+    policy: Policy,
+    what: &str,
+) -> rapid_support::Run {
+    let every_byte: Vec<usize> = (1..src.len()).collect();
+    let o = RewriteOptions {
+        policy,
+        ..RewriteOptions::default()
+    };
+    let whole = run_chunked(src, &[], comp, o);
+    let bytewise = run_chunked(src, &every_byte, comp, o);
+    assert_eq!(whole, bytewise, "{what} {policy:?}");
+    whole
+}
+
 /// The realistic programs and the golden samples, fed whole (where an inline `MoveAbsJ`
 /// in plain text is read straight from the bytes) and byte by byte (where every statement
 /// goes through tokens), give the same output, events and errors under both policies.
@@ -341,15 +360,8 @@ fn the_fast_and_the_token_path_agree_on_every_sample() {
     let mut rewritten = 0;
     for path in &files {
         let src = std::fs::read(path).unwrap();
-        let every_byte: Vec<usize> = (1..src.len()).collect();
         for policy in [Policy::Reject, Policy::Warn] {
-            let o = RewriteOptions {
-                policy,
-                ..RewriteOptions::default()
-            };
-            let whole = run_chunked(&src, &[], &comp, o);
-            let bytewise = run_chunked(&src, &every_byte, &comp, o);
-            assert_eq!(whole, bytewise, "{path:?} {policy:?}");
+            let whole = whole_as_bytewise(&src, &comp, policy, &format!("{path:?}"));
             rewritten += whole.events.len();
         }
     }
@@ -393,15 +405,8 @@ fn declarations_agree_between_the_fast_and_the_token_path() {
         }
         src.push_str("  PROC main()\n    MoveAbsJ a, v100, fine, tool0;\n  ENDPROC\nENDMODULE\n");
         let src = src.into_bytes();
-        let every_byte: Vec<usize> = (1..src.len()).collect();
         for policy in [Policy::Reject, Policy::Warn] {
-            let o = RewriteOptions {
-                policy,
-                ..RewriteOptions::default()
-            };
-            let whole = run_chunked(&src, &[], &comp, o);
-            let bytewise = run_chunked(&src, &every_byte, &comp, o);
-            assert_eq!(whole, bytewise, "far {with_far} {policy:?}");
+            let whole = whole_as_bytewise(&src, &comp, policy, &format!("far {with_far}"));
             assert_eq!(
                 whole.error.is_some(),
                 expect_error || policy == Policy::Reject

@@ -12,11 +12,9 @@ use super::jointtarget::{JointLiteral, NumLit};
 use super::lexer::{is_blank, number_at};
 use super::number::{fast_prefix, parse_number};
 
-/// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
-#[derive(Debug)]
-pub(crate) struct FastMove {
-    /// The target.
-    pub lit: JointLiteral,
+/// Where a statement read by the fast path ends: the bytes after its keyword.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Extent {
     /// Bytes after the keyword through the `;`.
     pub len: usize,
     /// Line feeds in those bytes.
@@ -25,23 +23,27 @@ pub(crate) struct FastMove {
     pub last_newline: Option<usize>,
 }
 
+/// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
+#[derive(Debug)]
+pub(crate) struct FastMove {
+    /// The target.
+    pub lit: JointLiteral,
+    /// Where the statement ends.
+    pub extent: Extent,
+}
+
 /// Reads `bytes` (which follow a `MoveAbsJ` keyword ending at absolute offset `origin`, at
 /// `line` and `col`) through the statement's `;`, if it is a literal target in plain text.
 pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastMove> {
-    let (semi, newlines, last_newline) = plain_statement(bytes)?;
-    let text = &bytes[..=semi];
+    let extent = plain_statement(bytes)?;
+    let text = &bytes[..extent.len];
     let mut r = Reader { text, at: 0 };
     let lit = r.literal(origin, line, col)?;
     // The first argument ends here, at depth 0.
     if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
         return None;
     }
-    Some(FastMove {
-        lit,
-        len: text.len(),
-        newlines,
-        last_newline,
-    })
+    Some(FastMove { lit, extent })
 }
 
 /// `name := [[…],[…]];` after the `jointtarget` keyword of a declaration.
@@ -51,20 +53,16 @@ pub(crate) struct FastDecl {
     pub name: (usize, usize),
     /// Its value.
     pub lit: JointLiteral,
-    /// Bytes after the keyword through the `;`.
-    pub len: usize,
-    /// Line feeds in those bytes.
-    pub newlines: u64,
-    /// Offset of the last line feed in those bytes, if any.
-    pub last_newline: Option<usize>,
+    /// Where the statement ends.
+    pub extent: Extent,
 }
 
 /// Reads `bytes` (which follow the `jointtarget` keyword of a declaration, ending at
 /// absolute offset `origin`, at `line` and `col`) through the `;`, if they are a name,
 /// `:=` and a literal value in plain text (no array, no other value).
 pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastDecl> {
-    let (semi, newlines, last_newline) = plain_statement(bytes)?;
-    let text = &bytes[..=semi];
+    let extent = plain_statement(bytes)?;
+    let text = &bytes[..extent.len];
     let mut r = Reader { text, at: 0 };
     // At least one blank: the keyword's token ended at a byte that is not a name's.
     r.blanks();
@@ -90,60 +88,61 @@ pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Opt
     if r.peek() != Some(b';') {
         return None;
     }
-    Some(FastDecl {
-        name,
-        lit,
-        len: text.len(),
-        newlines,
-        last_newline,
-    })
+    Some(FastDecl { name, lit, extent })
 }
 
-/// One pass to the statement's `;`: its offset, the line feeds before it and the offset of
-/// the last one. `None` if there is no `;` or the text before it is not plain: comments
-/// and strings (which could hide or hold a `;`) and non-ASCII text (whose columns count
+/// One pass through the statement's `;`: the length, the line feeds and the offset of the
+/// last one. `None` if there is no `;` or the text before it is not plain: comments and
+/// strings (which could hide or hold a `;`) and non-ASCII text (whose columns count
 /// characters) are the token path's.
-fn plain_statement(bytes: &[u8]) -> Option<(usize, u64, Option<usize>)> {
+fn plain_statement(bytes: &[u8]) -> Option<Extent> {
     let mut newlines = 0;
     let mut last_newline = None;
-    let mut at = 0;
+    // One byte at offset `at`: `Some` ends the scan, with the extent at the `;`.
+    let mut byte = |b: u8, at: usize| match b {
+        b';' => Some(Some(Extent::new(at, newlines, last_newline))),
+        b'\n' => {
+            newlines += 1;
+            last_newline = Some(at);
+            None
+        }
+        b'!' | b'"' | 0x80.. => Some(None),
+        _ => None,
+    };
     // Eight bytes at a time while none of them matters; byte by byte where one does.
     let words = bytes.chunks_exact(8);
     let rest = words.remainder();
+    let mut at = 0;
     for word in words {
         let w = u64::from_le_bytes([
             word[0], word[1], word[2], word[3], word[4], word[5], word[6], word[7],
         ]);
-        if !matters(w) {
-            at += 8;
-            continue;
-        }
-        for &b in word {
-            match b {
-                b';' => return Some((at, newlines, last_newline)),
-                b'\n' => {
-                    newlines += 1;
-                    last_newline = Some(at);
+        if matters(w) {
+            for (k, &b) in word.iter().enumerate() {
+                if let Some(end) = byte(b, at + k) {
+                    return end;
                 }
-                b'!' | b'"' | 0x80.. => return None,
-                _ => {}
             }
-            at += 1;
         }
+        at += 8;
     }
-    for &b in rest {
-        match b {
-            b';' => return Some((at, newlines, last_newline)),
-            b'\n' => {
-                newlines += 1;
-                last_newline = Some(at);
-            }
-            b'!' | b'"' | 0x80.. => return None,
-            _ => {}
+    for (k, &b) in rest.iter().enumerate() {
+        if let Some(end) = byte(b, at + k) {
+            return end;
         }
-        at += 1;
     }
     None
+}
+
+impl Extent {
+    /// The extent of a statement whose `;` is at `semi`.
+    fn new(semi: usize, newlines: u64, last_newline: Option<usize>) -> Extent {
+        Extent {
+            len: semi + 1,
+            newlines,
+            last_newline,
+        }
+    }
 }
 
 /// Whether any of the eight bytes of `w` is `;`, a line feed, `!`, `"` or not ASCII.
@@ -291,7 +290,7 @@ mod tests {
         let text =
             b" [[-1.5,+2, - 3,.5,5.,9E-1],[9E9,9E+09,0,0,0,0]]\\NoEOffs, v100, fine, tool0;rest";
         let m = moveabsj(text, 100, 7, 9).unwrap();
-        assert_eq!(m.len, text.len() - 4);
+        assert_eq!(m.extent.len, text.len() - 4);
         assert_eq!((m.lit.line, m.lit.col), (7, 10));
         let v: Vec<f64> = m.lit.rax.iter().map(|n| n.value).collect();
         assert_eq!(v, [-1.5, 2.0, -3.0, 0.5, 5.0, 0.9]);
@@ -305,8 +304,8 @@ mod tests {
         let text = b" Home_2 :=\n [[1,-2.5,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]] ;\nrest";
         let d = declaration(text, 1000, 3, 20).unwrap();
         assert_eq!(&text[d.name.0..d.name.1], b"Home_2");
-        assert_eq!(d.len, text.len() - 5);
-        assert_eq!((d.newlines, d.last_newline), (1, Some(10)));
+        assert_eq!(d.extent.len, text.len() - 5);
+        assert_eq!((d.extent.newlines, d.extent.last_newline), (1, Some(10)));
         assert_eq!((d.lit.line, d.lit.col), (4, 2));
         assert_eq!(d.lit.rax[1].value, -2.5);
         assert_eq!((d.lit.rax[1].start, d.lit.rax[1].end), (1016, 1020));
@@ -346,20 +345,16 @@ mod tests {
         }
         assert!(!matters(u64::from_le_bytes(*b"[[1,2.5,")));
         // Every position of the `;` and of a line feed, across word boundaries.
+        let found = |t: &[u8]| plain_statement(t).map(|e| (e.len, e.newlines, e.last_newline));
         for n in 0..40 {
             let mut text = vec![b' '; n];
             text.push(b';');
-            assert_eq!(plain_statement(&text), Some((n, 0, None)), "{n}");
-            text[n / 2] = b'\n';
-            let want = if n / 2 == n {
-                None
-            } else {
-                Some((n, 1, Some(n / 2)))
-            };
+            assert_eq!(found(&text), Some((n + 1, 0, None)), "{n}");
             if n > 0 {
-                assert_eq!(plain_statement(&text), want, "{n}");
+                text[n / 2] = b'\n';
+                assert_eq!(found(&text), Some((n + 1, 1, Some(n / 2))), "{n}");
                 text[n - 1] = b'"';
-                assert_eq!(plain_statement(&text), None, "{n}");
+                assert_eq!(found(&text), None, "{n}");
             }
         }
     }
@@ -368,13 +363,13 @@ mod tests {
     fn counts_the_line_feeds_up_to_the_semicolon() {
         let text = b"\n  [[1,2,3,4,5,6],\n[9E9,9E9,9E9,9E9,9E9,9E9]], v100,\r\n fine, tool0;\nx\n";
         let m = moveabsj(text, 0, 4, 9).unwrap();
-        assert_eq!(m.len, text.len() - 3);
-        assert_eq!(m.newlines, 3);
-        assert_eq!(m.last_newline, Some(53));
+        assert_eq!(m.extent.len, text.len() - 3);
+        assert_eq!(m.extent.newlines, 3);
+        assert_eq!(m.extent.last_newline, Some(53));
         assert_eq!(text[53], b'\n');
         assert_eq!((m.lit.line, m.lit.col), (5, 3));
         let one = moveabsj(b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, z1, t;", 0, 1, 1).unwrap();
-        assert_eq!((one.newlines, one.last_newline), (0, None));
+        assert_eq!((one.extent.newlines, one.extent.last_newline), (0, None));
     }
 
     #[test]

@@ -27,30 +27,12 @@ pub(crate) fn parse_number(text: &[u8]) -> Option<f64> {
 /// length read and the value; `None` (for the standard parser) when the literal is longer,
 /// or its exponent is cut short (`9E`, `9E+`).
 pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
-    let mut mantissa: u64 = 0;
-    let mut i = 0;
-    while let Some(d) = bytes
-        .get(i)
-        .map(|c| c.wrapping_sub(b'0'))
-        .filter(|d| *d < 10)
-    {
-        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
-        i += 1;
-    }
+    let (mut i, mut mantissa) = digits(bytes, 0, 0);
     let int_digits = i;
     let mut frac = 0usize;
     if bytes.get(i) == Some(&b'.') {
-        i += 1;
-        let start = i;
-        while let Some(d) = bytes
-            .get(i)
-            .map(|c| c.wrapping_sub(b'0'))
-            .filter(|d| *d < 10)
-        {
-            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
-            i += 1;
-        }
-        frac = i - start;
+        (i, mantissa) = digits(bytes, i + 1, mantissa);
+        frac = i - int_digits - 1;
     }
     let digits = int_digits + frac;
     if digits == 0 || digits > FAST_DIGITS || mantissa > EXACT_MANTISSA {
@@ -89,6 +71,21 @@ pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
     let k = exp - frac as i32;
     let p = *POW10.get(usize::try_from(k.unsigned_abs()).ok()?)?;
     Some((i, if k >= 0 { m * p } else { m / p }))
+}
+
+/// The decimal digits of `bytes` from `i` appended to `mantissa` (wrapping: the caller
+/// bounds the count): where they end and the new mantissa.
+#[inline]
+fn digits(bytes: &[u8], mut i: usize, mut mantissa: u64) -> (usize, u64) {
+    while let Some(d) = bytes
+        .get(i)
+        .map(|c| c.wrapping_sub(b'0'))
+        .filter(|d| *d < 10)
+    {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+        i += 1;
+    }
+    (i, mantissa)
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use super::error::{RewriteError, RewriteErrorKind};
 use super::fast;
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
-use super::jointtarget::Cursor;
+use super::jointtarget::{Cursor, JointLiteral};
 use super::keyword::{keyword, Kw};
 use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
@@ -655,48 +655,87 @@ impl StreamRewriter {
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
     ) -> bool {
-        let a = (kw.end - self.origin) as usize;
-        let Some(rest) = self.buf.get(a..) else {
+        let Some(m) = fast::moveabsj(self.after(kw), kw.end, self.lexer.line(), self.lexer.col())
+        else {
             return false;
         };
-        let Some(m) = fast::moveabsj(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
-            return false;
-        };
-        let end = kw.end + m.len as u64;
+        let end = kw.end + m.extent.len as u64;
         if end - kw.start > self.limit() {
             return false;
         }
+        let Some(plan) = self.plan_literal(&m.lit, None, comp) else {
+            return false;
+        };
+        // The keyword holds no line feed.
+        self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
+        true
+    }
+
+    /// The buffered bytes after the token `kw` (which the fast paths read).
+    fn after(&self, kw: &Token) -> &[u8] {
+        self.buf
+            .get((kw.end - self.origin) as usize..)
+            .unwrap_or(&[])
+    }
+
+    /// The plan for one literal read by the fast path, or `None` (the plan buffer kept)
+    /// where [`compensate_literal`] fails: the token path then reports the error.
+    fn plan_literal(
+        &mut self,
+        lit: &JointLiteral,
+        name: Option<String>,
+        comp: Option<&Compensator>,
+    ) -> Option<Plan> {
         let mut plan = std::mem::take(&mut self.plan);
         plan.clear();
-        let result = {
-            let cur = Cursor {
-                toks: &[],
-                i: 0,
-                text: &self.buf,
-                origin: self.origin,
-            };
-            let ctx = Ctx {
-                names: &mut self.names,
-                options: &self.options,
-                comp,
-            };
-            compensate_literal(&cur, &m.lit, None, false, &ctx, &mut plan)
+        let cur = Cursor {
+            toks: &[],
+            i: 0,
+            text: &self.buf,
+            origin: self.origin,
         };
-        if result.is_err() {
-            self.plan = plan;
-            return false;
+        let ctx = Ctx {
+            names: &mut self.names,
+            options: &self.options,
+            comp,
+        };
+        let declaration = name.is_some();
+        match compensate_literal(&cur, lit, name, declaration, &ctx, &mut plan) {
+            Ok(()) => Some(plan),
+            Err(_) => {
+                self.plan = plan;
+                None
+            }
         }
+    }
+
+    /// Ends a statement `[start, end)` read by the fast path: the lexer moves past the
+    /// bytes after the keyword (`extent`), and the statement, with `head_newlines` line
+    /// feeds before those bytes, is emitted with `plan`.
+    #[allow(clippy::too_many_arguments)]
+    fn emit_fast(
+        &mut self,
+        start: u64,
+        end: u64,
+        head_newlines: u64,
+        extent: fast::Extent,
+        plan: Plan,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) {
         self.lexer
-            .skip_ascii_counted(m.len, m.newlines, m.last_newline);
+            .skip_ascii_counted(extent.len, extent.newlines, extent.last_newline);
         self.statements += 1;
+        self.release();
         self.depth = 0;
         self.other_decl = false;
         self.param_type = false;
-        self.emit_upto(kw.start, out);
-        // The keyword holds no line feed, and the statement ends with its `;`.
-        self.lines.note_counted(m.newlines, false);
-        self.emit_counted(kw.start, end, plan, out, events, scanned);
-        true
+        self.emit_upto(start, out);
+        // The statement ends with its `;`.
+        self.lines
+            .note_counted(head_newlines + extent.newlines, false);
+        self.emit_counted(start, end, plan, out, events, scanned);
     }
 
     /// A `CONST` or `VAR` jointtarget declaration with a literal value in plain text, whole
@@ -726,14 +765,11 @@ impl StreamRewriter {
                 return false;
             }
         }
-        let a = (kw.end - self.origin) as usize;
-        let Some(rest) = self.buf.get(a..) else {
-            return false;
-        };
+        let rest = self.after(kw);
         let Some(d) = fast::declaration(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
             return false;
         };
-        let end = kw.end + d.len as u64;
+        let end = kw.end + d.extent.len as u64;
         let (n0, n1) = d.name;
         let Some(name) = rest
             .get(n0..n1)
@@ -746,26 +782,9 @@ impl StreamRewriter {
         if end - self.hold_start > self.limit() {
             return false;
         }
-        let mut plan = std::mem::take(&mut self.plan);
-        plan.clear();
-        let result = {
-            let cur = Cursor {
-                toks: &[],
-                i: 0,
-                text: &self.buf,
-                origin: self.origin,
-            };
-            let ctx = Ctx {
-                names: &mut self.names,
-                options: &self.options,
-                comp,
-            };
-            compensate_literal(&cur, &d.lit, Some(name.clone()), true, &ctx, &mut plan)
-        };
-        if result.is_err() {
-            self.plan = plan;
+        let Some(plan) = self.plan_literal(&d.lit, Some(name.clone()), comp) else {
             return false;
-        }
+        };
         let module_local = local && !self.names.in_routine();
         let key = name.clone().into_bytes();
         self.names.declare(
@@ -781,19 +800,22 @@ impl StreamRewriter {
                 used_line: None,
             },
         );
-        self.lexer
-            .skip_ascii_counted(d.len, d.newlines, d.last_newline);
-        self.statements += 1;
-        self.release();
-        self.depth = 0;
-        self.other_decl = false;
-        self.param_type = false;
-        self.emit_upto(self.hold_start, out);
-        let held = &self.buf[(self.hold_start - self.origin) as usize..a];
-        let newlines = held.iter().filter(|&&c| c == b'\n').count() as u64;
-        // The statement ends with its `;`.
-        self.lines.note_counted(newlines + d.newlines, false);
-        self.emit_counted(self.hold_start, end, plan, out, events, scanned);
+        let a = (kw.end - self.origin) as usize;
+        let held = self
+            .buf
+            .get((self.hold_start - self.origin) as usize..a)
+            .unwrap_or(&[]);
+        let head_newlines = held.iter().filter(|&&c| c == b'\n').count() as u64;
+        self.emit_fast(
+            self.hold_start,
+            end,
+            head_newlines,
+            d.extent,
+            plan,
+            out,
+            events,
+            scanned,
+        );
         true
     }
 
