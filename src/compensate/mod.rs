@@ -485,34 +485,27 @@ impl Compensator {
         let e_p = target_point - fr.point_mm;
         let e_o = rotation_error(&target.rot, &fr.after[6].rot);
         let max = self.settings.max_correction_deg.to_radians();
-        // The first step for each number of kept directions, most first; the first that
-        // fits is iterated (and, should the result not fit after all, the next).
-        let mut firsts: Vec<(usize, SMatrix<f64, 6, 3>, Vector6<f64>)> = (0..=lin.usable)
-            .rev()
-            .map(|k| {
-                let map = lin.orientation_map(k);
-                let step = lin.step(&map, &e_p, &e_o);
-                (k, map, step)
-            })
-            .collect();
-        let fits = firsts
-            .iter()
-            .position(|(_, _, step)| step.amax() <= max)
-            .unwrap_or(firsts.len() - 1);
-        let mut last = None;
-        for (keep, map, step) in firsts.drain(fits..) {
+        // The first step keeping `k` directions; the most that fits is iterated (and,
+        // should the result not fit after all, the next fewer, down to none).
+        let first = |k: usize| {
+            let map = lin.orientation_map(k);
+            let step = lin.step(&map, &e_p, &e_o);
+            (map, step)
+        };
+        let mut keep = lin.usable;
+        let (mut map, mut step) = first(keep);
+        while keep > 0 && step.amax() > max {
+            keep -= 1;
+            (map, step) = first(keep);
+        }
+        loop {
             let s = self.singular_solve(q, tq, target, target_point, &lin, (&map, &step));
             if keep == 0 || self.within_correction(q, &s.q) {
                 return s;
             }
-            last = Some(s);
+            keep -= 1;
+            (map, step) = first(keep);
         }
-        last.unwrap_or(Solved {
-            q: *q,
-            iterations: 0,
-            singular: true,
-            residuals: None,
-        })
     }
 
     /// The prioritised step's linearisation from the frames at the commanded joints; `None`

@@ -15,7 +15,8 @@ use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::scan::ScannedTarget;
 use super::statement::{
-    compensate_literal, finding, plan_declaration, plan_moveabsj, Ctx, Plan, MAX_NAME_BYTES,
+    compensate_literal, declare, finding, plan_declaration, plan_moveabsj, Ctx, DeclWords, Plan,
+    MAX_NAME_BYTES,
 };
 
 /// Default limit on a held statement, bytes.
@@ -435,16 +436,7 @@ impl StreamRewriter {
             return Err(self.too_long());
         }
         match self.mode {
-            Mode::Pass => {
-                if t.kind == TokKind::Ident
-                    && self.depth == 0
-                    && keyword(self.text(&t)) == Some(Kw::MoveAbsJ)
-                    && self.fast_moveabsj(&t, comp, out, events, scanned)
-                {
-                    return Ok(());
-                }
-                self.pass_token(t)
-            }
+            Mode::Pass => self.pass_token(t, comp, out, events, scanned),
             Mode::DeclCandidate { storage } => {
                 if t.kind == TokKind::Ident {
                     match keyword(self.text(&t)) {
@@ -468,7 +460,7 @@ impl StreamRewriter {
                 // Not a jointtarget declaration: the held keywords are final after all.
                 self.release();
                 self.other_decl = storage;
-                self.pass_token(t)
+                self.pass_token(t, comp, out, events, scanned)
             }
             Mode::Decl | Mode::MoveAbsJ => {
                 self.toks.push(t);
@@ -511,7 +503,7 @@ impl StreamRewriter {
                     }
                     None => {
                         self.release();
-                        self.pass_token(t)
+                        self.pass_token(t, comp, out, events, scanned)
                     }
                 }
             }
@@ -519,8 +511,16 @@ impl StreamRewriter {
     }
 
     /// A token of pass-through code: tracks nesting, scopes and parameters, and starts a
-    /// hold where a target or an assignment may begin.
-    fn pass_token(&mut self, t: Token) -> Result<(), RewriteError> {
+    /// hold where a target or an assignment may begin (or, for a `MoveAbsJ` the fast path
+    /// takes, emits the whole statement).
+    fn pass_token(
+        &mut self,
+        t: Token,
+        comp: Option<&Compensator>,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> Result<(), RewriteError> {
         let param_type = std::mem::take(&mut self.param_type);
         match t.kind {
             TokKind::Punct(b';') => {
@@ -552,7 +552,11 @@ impl StreamRewriter {
                     return Ok(());
                 }
                 match keyword(w) {
-                    Some(Kw::MoveAbsJ) => self.hold(Mode::MoveAbsJ, &t),
+                    Some(Kw::MoveAbsJ) => {
+                        if !self.fast_moveabsj(&t, comp, out, events, scanned) {
+                            self.hold(Mode::MoveAbsJ, &t);
+                        }
+                    }
                     Some(Kw::Storage) => self.hold(Mode::DeclCandidate { storage: true }, &t),
                     Some(Kw::Scope) => self.hold(Mode::DeclCandidate { storage: false }, &t),
                     Some(Kw::Routine) => self.names.enter_routine(),
@@ -751,19 +755,14 @@ impl StreamRewriter {
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
     ) -> bool {
-        let mut storage = Storage::Var;
-        let mut local = false;
+        let mut words = DeclWords::default();
         for t in &self.toks {
-            let w = tok_text(&self.buf, self.origin, t);
-            if w.eq_ignore_ascii_case(b"local") {
-                local = true;
-            } else if w.eq_ignore_ascii_case(b"const") {
-                storage = Storage::Const;
-            } else if w.eq_ignore_ascii_case(b"var") {
-                storage = Storage::Var;
-            } else if !w.eq_ignore_ascii_case(b"task") {
+            if !words.take(tok_text(&self.buf, self.origin, t)) {
                 return false;
             }
+        }
+        if words.storage == Storage::Pers {
+            return false;
         }
         let rest = self.after(kw);
         let Some(d) = fast::declaration(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
@@ -785,21 +784,7 @@ impl StreamRewriter {
         let Some(plan) = self.plan_literal(&d.lit, Some(name.clone()), comp) else {
             return false;
         };
-        let module_local = local && !self.names.in_routine();
-        let key = name.clone().into_bytes();
-        self.names.declare(
-            &key,
-            Entry {
-                display: name,
-                storage,
-                literal: true,
-                dims: 0,
-                module_local,
-                decl_line: self.hold_line,
-                assigned_line: None,
-                used_line: None,
-            },
-        );
+        declare(&mut self.names, name, words, true, 0, self.hold_line);
         let a = (kw.end - self.origin) as usize;
         let held = self
             .buf

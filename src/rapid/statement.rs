@@ -385,22 +385,14 @@ pub(crate) fn plan_declaration(
     let Some(first) = cur.peek().copied() else {
         return Ok(());
     };
-    let mut storage = Storage::Var;
-    let mut local = false;
-    while let Some(t) = cur.peek() {
-        if is_word(cur, Some(t), "local") {
-            local = true;
-        } else if is_word(cur, Some(t), "const") {
-            storage = Storage::Const;
-        } else if is_word(cur, Some(t), "var") {
-            storage = Storage::Var;
-        } else if is_word(cur, Some(t), "pers") {
-            storage = Storage::Pers;
-        } else if !is_word(cur, Some(t), "task") {
+    let mut words = DeclWords::default();
+    while let Some(t) = cur.peek().filter(|t| t.kind == TokKind::Ident) {
+        if !words.take(cur.text_of(t)) {
             break;
         }
         cur.bump();
     }
+    let storage = words.storage;
     if !is_word(cur, cur.peek(), "jointtarget") {
         return Err(malformed(cur.fail("`jointtarget`"), &first));
     }
@@ -503,18 +495,70 @@ pub(crate) fn plan_declaration(
             ))
         }
     }
-    ctx.names.declare(
-        name.as_bytes(),
+    declare(ctx.names, name, words, literal, sizes.len(), first.line);
+    Ok(())
+}
+
+/// The `LOCAL`, `TASK`, `CONST`, `VAR` and `PERS` before a declaration's type.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DeclWords {
+    /// The storage class (the last one written; `VAR` if none).
+    pub storage: Storage,
+    /// Whether `LOCAL` was written.
+    pub local: bool,
+}
+
+impl Default for DeclWords {
+    fn default() -> DeclWords {
+        DeclWords {
+            storage: Storage::Var,
+            local: false,
+        }
+    }
+}
+
+impl DeclWords {
+    /// Takes the word `w` if it is one of them (any case); `false` otherwise.
+    pub(crate) fn take(&mut self, w: &[u8]) -> bool {
+        let is = |k: &[u8]| w.eq_ignore_ascii_case(k);
+        if is(b"local") {
+            self.local = true;
+        } else if is(b"const") {
+            self.storage = Storage::Const;
+        } else if is(b"var") {
+            self.storage = Storage::Var;
+        } else if is(b"pers") {
+            self.storage = Storage::Pers;
+        } else if !is(b"task") {
+            return false;
+        }
+        true
+    }
+}
+
+/// Records the declaration of the jointtarget `name` (with `dims` array dimensions, on
+/// `line`, with a literal value or not) in the scope being read.
+pub(crate) fn declare(
+    names: &mut Names,
+    name: String,
+    words: DeclWords,
+    literal: bool,
+    dims: usize,
+    line: u64,
+) {
+    let key = name.clone().into_bytes();
+    let module_local = words.local && !names.in_routine();
+    names.declare(
+        &key,
         Entry {
-            display: name.clone(),
-            storage,
+            display: name,
+            storage: words.storage,
             literal,
-            dims: sizes.len(),
-            module_local: local && !ctx.names.in_routine(),
-            decl_line: first.line,
+            dims,
+            module_local,
+            decl_line: line,
             assigned_line: None,
             used_line: None,
         },
     );
-    Ok(())
 }
