@@ -79,12 +79,26 @@ impl AuditLog {
             .file
             .lock()
             .map_err(|_| std::io::Error::other("audit log lock poisoned"))?;
-        let mut line = Vec::with_capacity(320);
+        // The fields a batch shares (time, session, peer; file checksum, mode) are
+        // rendered once per run of records that agree on them.
+        let mut batch = Vec::with_capacity(records.len() * 320);
+        let (mut head, mut tail) = (Vec::new(), Vec::new());
+        let mut previous: Option<&AuditRecord<'_>> = None;
         for r in records {
-            line.clear();
-            r.write_json_line(&mut line);
-            file.write_all(&line)?;
+            if !previous.is_some_and(|p| p.same_head(r)) {
+                head.clear();
+                r.write_head(&mut head);
+            }
+            if !previous.is_some_and(|p| p.same_tail(r)) {
+                tail.clear();
+                r.write_tail(&mut tail);
+            }
+            batch.extend_from_slice(&head);
+            r.write_body(&mut batch);
+            batch.extend_from_slice(&tail);
+            previous = Some(r);
         }
+        file.write_all(&batch)?;
         file.flush()
     }
 }
@@ -93,12 +107,33 @@ impl AuditRecord<'_> {
     /// Appends the record as one line of JSON (the object `serde_json` would write for
     /// it, then a line feed): written by hand because the daemon writes one per target.
     pub fn write_json_line(&self, out: &mut Vec<u8>) {
+        self.write_head(out);
+        self.write_body(out);
+        self.write_tail(out);
+    }
+
+    /// Whether `other` renders the same [`AuditRecord::write_head`].
+    fn same_head(&self, other: &AuditRecord<'_>) -> bool {
+        self.time == other.time && self.session == other.session && self.peer == other.peer
+    }
+
+    /// Whether `other` renders the same [`AuditRecord::write_tail`].
+    fn same_tail(&self, other: &AuditRecord<'_>) -> bool {
+        self.params_sha256 == other.params_sha256 && self.mode == other.mode
+    }
+
+    /// The fields before `line`: `{"time":…,"session":…,"peer":…`.
+    fn write_head(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(b"{\"time\":");
         json_str(self.time, out);
         out.extend_from_slice(b",\"session\":");
         push_u64(self.session, out);
         out.extend_from_slice(b",\"peer\":");
         json_str(self.peer, out);
+    }
+
+    /// The target's own fields, `line` to `orientation_residual_rad`, each after a comma.
+    fn write_body(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(b",\"line\":");
         push_u64(self.line, out);
         out.extend_from_slice(b",\"column\":");
@@ -124,6 +159,10 @@ impl AuditRecord<'_> {
         json_f64(self.residual_mm, out);
         out.extend_from_slice(b",\"orientation_residual_rad\":");
         json_f64(self.orientation_residual_rad, out);
+    }
+
+    /// The fields after the target's own, and the end of the line.
+    fn write_tail(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(b",\"params_sha256\":");
         json_str(self.params_sha256, out);
         out.extend_from_slice(b",\"mode\":");
@@ -250,6 +289,81 @@ mod tests {
             let theirs = serde_json::to_value(&rec).unwrap();
             assert_eq!(ours, theirs, "{name:?}");
         }
+    }
+
+    #[test]
+    fn a_batch_renders_each_record_as_it_would_alone() {
+        // Runs of records that share the head or the tail fields, and changes of each field
+        // between neighbours: the batch must be the records' own lines, in order.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("audit.jsonl");
+        let log = AuditLog::open(&path).unwrap();
+        let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
+        let new = AxisTexts::from_strs(&["1.5", "2", "3", "4", "5", "6"]);
+        let base = AuditRecord {
+            time: "2026-12-13T09:42:06.123Z",
+            session: 1,
+            peer: "127.0.0.1:4000",
+            line: 1,
+            column: 1,
+            name: None,
+            old_rax: &old,
+            new_rax: &new,
+            residual_mm: 1e-7,
+            orientation_residual_rad: 0.0,
+            params_sha256: "aa",
+            mode: Mode::Pose,
+        };
+        let batch = [
+            base.clone(),
+            AuditRecord {
+                line: 2,
+                ..base.clone()
+            },
+            AuditRecord {
+                time: "2026-12-13T09:42:06.124Z",
+                line: 3,
+                ..base.clone()
+            },
+            AuditRecord {
+                session: 2,
+                line: 4,
+                ..base.clone()
+            },
+            AuditRecord {
+                peer: "[::1]:9",
+                line: 5,
+                ..base.clone()
+            },
+            AuditRecord {
+                params_sha256: "bb",
+                line: 6,
+                ..base.clone()
+            },
+            AuditRecord {
+                params_sha256: "bb",
+                mode: Mode::Position,
+                line: 7,
+                ..base.clone()
+            },
+            AuditRecord {
+                line: 8,
+                name: Some("j8"),
+                ..base.clone()
+            },
+        ];
+        log.write_all(&batch).unwrap();
+        let mut want = Vec::new();
+        for r in &batch {
+            r.write_json_line(&mut want);
+        }
+        assert_eq!(std::fs::read(&path).unwrap(), want);
+        let text = String::from_utf8(want).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), batch.len());
+        assert!(lines[2].contains("06.124Z") && lines[3].contains("\"session\":2"));
+        assert!(lines[4].contains("[::1]:9") && lines[5].contains("\"bb\""));
+        assert!(lines[6].contains("position") && lines[7].contains("\"params_sha256\":\"aa\""));
     }
 
     #[test]

@@ -1,7 +1,9 @@
-//! A line codec for a proxy: it yields each line as raw bytes with its ending (`\n` or
-//! `\r\n`) kept, accepts any bytes (no UTF-8 requirement) and refuses a line longer than a
-//! limit. The limit is part of the constructor because the input is untrusted: without
-//! it one endless line would grow the buffer without bound.
+//! A line codec for a proxy: it yields the complete lines at the front of the buffer as
+//! raw bytes, endings (`\n` or `\r\n`) kept and counted, accepts any bytes (no UTF-8
+//! requirement) and refuses a line longer than a limit. The limit is part of the
+//! constructor because the input is untrusted: without it one endless line would grow the
+//! buffer without bound. Lines come in runs, not one by one, because the daemon feeds them
+//! to one rewriter that does not care where a chunk ends.
 
 use bytes::{Bytes, BytesMut};
 use tokio_util::codec::Decoder;
@@ -20,7 +22,16 @@ pub enum LineCodecError {
     Io(#[from] std::io::Error),
 }
 
-/// Splits a byte stream into lines, endings kept.
+/// A run of whole lines, endings kept.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Lines {
+    /// The lines' bytes; each ends with `\n`, but for a last line at the end of the stream.
+    pub bytes: Bytes,
+    /// How many lines `bytes` holds (at least one).
+    pub count: u64,
+}
+
+/// Splits a byte stream into runs of lines, endings kept.
 #[derive(Clone, Debug)]
 pub struct RawLineCodec {
     /// Longest line, bytes before the line feed (a carriage return counts).
@@ -46,35 +57,60 @@ impl RawLineCodec {
 }
 
 impl Decoder for RawLineCodec {
-    type Item = Bytes;
+    type Item = Lines;
     type Error = LineCodecError;
 
-    fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<Bytes>, LineCodecError> {
-        // Never look further than one byte past the limit: a longer line is an error anyway.
-        let end = buf.len().min(self.max_line_bytes.saturating_add(1));
-        let start = self.next_index.min(end);
-        match buf[start..end].iter().position(|b| *b == b'\n') {
-            Some(offset) => {
-                let lf = start + offset;
-                self.next_index = 0;
-                Ok(Some(buf.split_to(lf + 1).freeze()))
-            }
-            None if buf.len() > self.max_line_bytes => Err(self.too_long()),
-            None => {
-                self.next_index = end;
-                Ok(None)
+    /// Every complete line at the front of `buf`. A line over the limit is an error once
+    /// the lines before it have been taken (so they are decoded first).
+    fn decode(&mut self, buf: &mut BytesMut) -> Result<Option<Lines>, LineCodecError> {
+        let mut start = 0usize;
+        let mut count = 0u64;
+        let mut from = self.next_index;
+        loop {
+            // Never look further than one byte past the limit: a longer line is an error.
+            let end = buf
+                .len()
+                .min(start.saturating_add(self.max_line_bytes.saturating_add(1)));
+            match memchr::memchr(b'\n', &buf[from.min(end)..end]) {
+                Some(offset) => {
+                    count += 1;
+                    start = from.min(end) + offset + 1;
+                    from = start;
+                }
+                None if buf.len() - start > self.max_line_bytes => {
+                    if count == 0 {
+                        return Err(self.too_long());
+                    }
+                    // The next call starts at the long line and refuses it.
+                    self.next_index = 0;
+                    break;
+                }
+                None => {
+                    self.next_index = end - start;
+                    break;
+                }
             }
         }
+        if count == 0 {
+            return Ok(None);
+        }
+        Ok(Some(Lines {
+            bytes: buf.split_to(start).freeze(),
+            count,
+        }))
     }
 
-    fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<Bytes>, LineCodecError> {
+    fn decode_eof(&mut self, buf: &mut BytesMut) -> Result<Option<Lines>, LineCodecError> {
         match self.decode(buf)? {
-            Some(line) => Ok(Some(line)),
+            Some(lines) => Ok(Some(lines)),
             None if buf.is_empty() => Ok(None),
             None => {
                 // The last line has no line feed: it is still a line.
                 self.next_index = 0;
-                Ok(Some(buf.split().freeze()))
+                Ok(Some(Lines {
+                    bytes: buf.split().freeze(),
+                    count: 1,
+                }))
             }
         }
     }
@@ -84,12 +120,23 @@ impl Decoder for RawLineCodec {
 mod tests {
     use super::*;
 
+    /// The lines of every run decoded, each run's count checked.
     fn lines(codec: &mut RawLineCodec, buf: &mut BytesMut) -> Vec<Vec<u8>> {
         let mut out = Vec::new();
-        while let Some(l) = codec.decode(buf).unwrap() {
-            out.push(l.to_vec());
+        while let Some(run) = codec.decode(buf).unwrap() {
+            split(&run, &mut out);
         }
         out
+    }
+
+    fn split(run: &Lines, out: &mut Vec<Vec<u8>>) {
+        let before = out.len();
+        out.extend(
+            run.bytes
+                .split_inclusive(|b| *b == b'\n')
+                .map(<[u8]>::to_vec),
+        );
+        assert_eq!(out.len() - before, run.count as usize, "{run:?}");
     }
 
     #[test]
@@ -106,7 +153,7 @@ mod tests {
             ]
         );
         assert_eq!(&buf[..], b"rest");
-        assert_eq!(c.decode_eof(&mut buf).unwrap().unwrap(), &b"rest"[..]);
+        assert_eq!(c.decode_eof(&mut buf).unwrap().unwrap().bytes, &b"rest"[..]);
         assert!(c.decode_eof(&mut buf).unwrap().is_none());
     }
 
@@ -145,7 +192,7 @@ mod tests {
     fn the_limit_is_exact() {
         let mut c = RawLineCodec::new(4);
         let mut buf = BytesMut::from(&b"abcd\n"[..]);
-        assert_eq!(c.decode(&mut buf).unwrap().unwrap(), &b"abcd\n"[..]);
+        assert_eq!(c.decode(&mut buf).unwrap().unwrap().bytes, &b"abcd\n"[..]);
         let mut buf = BytesMut::from(&b"abcd"[..]);
         assert!(c.decode(&mut buf).unwrap().is_none());
         buf.extend_from_slice(b"e");
@@ -165,5 +212,50 @@ mod tests {
             c.decode_eof(&mut buf).is_err(),
             "a long unterminated tail is refused"
         );
+    }
+
+    #[test]
+    fn the_lines_before_a_long_one_come_first_then_the_error() {
+        let mut c = RawLineCodec::new(4);
+        let mut buf = BytesMut::from(&b"ab\r\nc\n\nabcdefg\nz\n"[..]);
+        let run = c.decode(&mut buf).unwrap().unwrap();
+        assert_eq!((&run.bytes[..], run.count), (&b"ab\r\nc\n\n"[..], 3));
+        assert!(matches!(
+            c.decode(&mut buf),
+            Err(LineCodecError::MaxLineLengthExceeded { max_line_bytes: 4 })
+        ));
+        // An unterminated long tail after whole lines: the same, and at the end of stream.
+        let mut c = RawLineCodec::new(4);
+        let mut buf = BytesMut::from(&b"ab\nabcdef"[..]);
+        assert_eq!(c.decode_eof(&mut buf).unwrap().unwrap().count, 1);
+        assert!(c.decode_eof(&mut buf).is_err());
+    }
+
+    #[test]
+    fn runs_split_anywhere_give_the_same_lines() {
+        let text: &[u8] = b"MODULE m\r\n  a := 1;\n\n  ! x\r\n  MoveAbsJ j, v, z, t;\nENDMODULE";
+        let mut want = Vec::new();
+        split(
+            &Lines {
+                bytes: Bytes::from_static(text),
+                count: 6,
+            },
+            &mut want,
+        );
+        for a in 0..text.len() {
+            for b in a..text.len() {
+                let mut c = RawLineCodec::new(24);
+                let mut buf = BytesMut::new();
+                let mut got = Vec::new();
+                for piece in [&text[..a], &text[a..b], &text[b..]] {
+                    buf.extend_from_slice(piece);
+                    got.extend(lines(&mut c, &mut buf));
+                }
+                if let Some(run) = c.decode_eof(&mut buf).unwrap() {
+                    split(&run, &mut got);
+                }
+                assert_eq!(got, want, "split at {a} and {b}");
+            }
+        }
     }
 }

@@ -44,7 +44,7 @@ pub struct SessionContext {
     pub peer: String,
     /// Line length and timeouts.
     pub limits: Limits,
-    /// The parameter file in force; checked before every line fed to the rewriter.
+    /// The parameter file in force; checked before every run of lines fed to the rewriter.
     pub params: watch::Receiver<Arc<Snapshot>>,
     /// The compensation mode, for the audit records.
     pub mode: Mode,
@@ -305,7 +305,7 @@ struct Uplink {
     out: Vec<u8>,
     /// The rewriter's events for the current batch.
     events: Vec<Event>,
-    /// The parameter version used for the next line.
+    /// The parameter version used for the next run of lines.
     snapshot: Arc<Snapshot>,
     /// Whether the sender may still send (no end of stream or error seen).
     sender_open: bool,
@@ -400,8 +400,8 @@ impl Uplink {
             } else {
                 self.codec.decode(&mut self.buf)
             };
-            let line = match decoded {
-                Ok(Some(line)) => line,
+            let lines = match decoded {
+                Ok(Some(lines)) => lines,
                 Ok(None) => break,
                 Err(LineCodecError::MaxLineLengthExceeded { .. }) => {
                     stop = Some(UpEnd::Failed(End::LineTooLong {
@@ -414,12 +414,12 @@ impl Uplink {
                     break;
                 }
             };
-            self.lines_received += 1;
+            self.lines_received += lines.count;
             if self.ctx.params.has_changed().unwrap_or(false) {
                 self.snapshot = self.ctx.params.borrow_and_update().clone();
             }
             if let Err(r) = self.ctx.rewriter.feed(
-                &line,
+                &lines.bytes,
                 &self.snapshot.compensator,
                 &mut self.out,
                 &mut self.events,
@@ -497,7 +497,7 @@ impl Uplink {
                 reason: format!("writing to the controller failed ({e})"),
             })),
             Ok(Ok(())) => {
-                self.lines_forwarded += self.out.iter().filter(|b| **b == b'\n').count() as u64;
+                self.lines_forwarded += crate::lines::count_line_feeds(&self.out);
                 self.bytes_forwarded += self.out.len() as u64;
                 self.out.clear();
                 Ok(())

@@ -137,7 +137,7 @@ impl Lexer {
     /// or a statement the fast path of [`super::fast`] has read): after the last newline,
     /// one column a byte.
     pub fn skip_ascii(&mut self, bytes: &[u8]) {
-        let newlines = bytes.iter().filter(|&&c| c == b'\n').count() as u64;
+        let newlines = crate::lines::count_line_feeds(bytes);
         let last = bytes.iter().rposition(|&c| c == b'\n');
         self.skip_ascii_counted(bytes.len(), newlines, last);
     }
