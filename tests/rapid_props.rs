@@ -339,6 +339,82 @@ fn whole_as_bytewise(
     whole
 }
 
+/// `MoveAbsJ name, …` in every shape the fast path takes or must leave to the token path
+/// (a name that passes, in other case, split over lines, with a switch, a comment or a
+/// `\WObj` after; and each kind of name that is a finding), fed whole and byte by byte
+/// under both policies: the same output, events and errors. The use the fast path notes
+/// shows in a later finding that names its line.
+#[test]
+fn named_moveabsj_agrees_between_the_fast_and_the_token_path() {
+    let good = "[[10,20,-10,30,40,15],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+    let src = format!(
+        "MODULE Named
+  CONST jointtarget a := {good};
+  VAR jointtarget v := {good};
+  PERS jointtarget p;
+  VAR jointtarget arr{{2}} := [{good},{good}];
+  VAR jointtarget b;
+  PROC main()
+    MoveAbsJ a, v100, fine, tool0;
+    MoveAbsJ A\\NoEOffs, v100, fine, tool0;
+    moveabsj a;
+    MoveAbsJ
+      a ,
+      v100, z10, tool0;
+    MoveAbsJ a, v100, z10, tool0; ! after
+    MoveAbsJ a, v100, z10, tool0 \\WObj:=wobj0;\r
+    MoveAbsJ
+      v, v100, fine, tool0;
+    v := CJointT();
+    MoveAbsJ v, v100, fine, tool0;
+    MoveAbsJ undeclared, v100, fine, tool0;
+    MoveAbsJ p, v100, fine, tool0;
+    MoveAbsJ arr, v100, fine, tool0;
+    MoveAbsJ arr{{1}}, v100, fine, tool0;
+    MoveAbsJ b, v100, fine, tool0;
+  ENDPROC
+  PROC other(jointtarget jp)
+    MoveAbsJ jp, v100, fine, tool0;
+  ENDPROC
+ENDMODULE
+"
+    );
+    let comp = table_ii();
+    for policy in [Policy::Reject, Policy::Warn] {
+        let whole = whole_as_bytewise(src.as_bytes(), &comp, policy, "named");
+        let findings: Vec<_> = whole
+            .events
+            .iter()
+            .filter_map(|e| match e {
+                abscomp::rapid::Event::Finding(f) => Some(f),
+                _ => None,
+            })
+            .collect();
+        if policy == Policy::Reject {
+            // The first finding is the assignment after a use: line 18 (`v :=`), naming
+            // the MoveAbsJ whose name is on line 17.
+            let e = whole.error.as_ref().expect("a finding is an error");
+            assert_eq!(e.line, 18, "{e}");
+            assert!(e.to_string().contains("MoveAbsJ on line 17"), "{e}");
+            continue;
+        }
+        assert!(whole.error.is_none(), "{:?}", whole.error);
+        // The assignment after the use, then v, undeclared, p, arr, b and jp; arr{{1}}
+        // passes (an array declared with a literal).
+        let lines: Vec<u64> = findings.iter().map(|f| f.line).collect();
+        assert_eq!(lines, [18, 19, 20, 21, 22, 24, 27], "{findings:?}");
+        assert!(findings[0].message.contains("MoveAbsJ on line 17"));
+        // The declarations' six literals are rewritten (a, v and the two of arr), and
+        // nothing else: every MoveAbsJ here names its target.
+        let rewritten = whole
+            .events
+            .iter()
+            .filter(|e| matches!(e, abscomp::rapid::Event::Rewritten(_)))
+            .count();
+        assert_eq!(rewritten, 4);
+    }
+}
+
 /// The realistic programs and the golden samples, fed whole (where an inline `MoveAbsJ`
 /// in plain text is read straight from the bytes) and byte by byte (where every statement
 /// goes through tokens), give the same output, events and errors under both policies.

@@ -1,6 +1,7 @@
-//! The fast path for the commonest statement an OLP system writes: `MoveAbsJ [[…],[…]] …;`
-//! with an inline literal, in plain ASCII text without comments or strings, read straight
-//! from the bytes instead of through tokens.
+//! The fast path for the commonest statements an OLP system writes, in plain ASCII text
+//! without comments or strings, read straight from the bytes instead of through tokens:
+//! `MoveAbsJ [[…],[…]] …;` with an inline literal, `MoveAbsJ name, …;`, and a `CONST` or
+//! `VAR` jointtarget declaration with a literal value.
 //!
 //! It accepts only what the token path accepts the same way (the same number grammar,
 //! signs, white space and spans), and returns `None` for anything else, including every
@@ -46,6 +47,38 @@ pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option
     Some(FastMove { lit, extent })
 }
 
+/// A `MoveAbsJ` statement whose target is a plain name, read from the bytes after its
+/// keyword.
+#[derive(Debug)]
+pub(crate) struct FastNamed {
+    /// The name, offsets in the bytes after the keyword.
+    pub name: (usize, usize),
+    /// The name's 1-based line.
+    pub line: u64,
+    /// Where the statement ends.
+    pub extent: Extent,
+}
+
+/// Reads `bytes` (which follow a `MoveAbsJ` keyword on `line`) through the statement's
+/// `;`, if its first argument is a name alone, in plain text (no array element, record
+/// component or function call).
+pub(crate) fn named_moveabsj(bytes: &[u8], line: u64) -> Option<FastNamed> {
+    let extent = plain_statement(bytes)?;
+    let text = &bytes[..extent.len];
+    let mut r = Reader { text, at: 0 };
+    let name = r.name()?;
+    r.blanks();
+    // The first argument ends here, at depth 0.
+    if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
+        return None;
+    }
+    Some(FastNamed {
+        name,
+        line: line + crate::lines::count_line_feeds(&text[..name.0]),
+        extent,
+    })
+}
+
 /// `name := [[…],[…]];` after the `jointtarget` keyword of a declaration.
 #[derive(Debug)]
 pub(crate) struct FastDecl {
@@ -64,23 +97,7 @@ pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Opt
     let extent = plain_statement(bytes)?;
     let text = &bytes[..extent.len];
     let mut r = Reader { text, at: 0 };
-    // At least one blank: the keyword's token ended at a byte that is not a name's.
-    r.blanks();
-    let name_start = r.at;
-    if name_start == 0
-        || !r
-            .peek()
-            .is_some_and(|c| c.is_ascii_alphabetic() || c == b'_')
-    {
-        return None;
-    }
-    while r
-        .peek()
-        .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
-    {
-        r.at += 1;
-    }
-    let name = (name_start, r.at);
+    let name = r.name()?;
     r.blanks();
     r.expect(b':')?;
     r.expect(b'=')?;
@@ -184,7 +201,7 @@ impl Reader<'_> {
         let before = &self.text[..open];
         let (line, col) = match before.iter().rposition(|&c| c == b'\n') {
             Some(last) => (
-                line + before.iter().filter(|&&c| c == b'\n').count() as u64,
+                line + crate::lines::count_line_feeds(before),
                 (open - last) as u64,
             ),
             None => (line, col + open as u64),
@@ -195,6 +212,27 @@ impl Reader<'_> {
             rax,
             eax,
         })
+    }
+
+    /// Blanks, at least one (the keyword before ended at a byte that is not a name's), then
+    /// a name as the lexer reads one: its offsets.
+    fn name(&mut self) -> Option<(usize, usize)> {
+        self.blanks();
+        let start = self.at;
+        if start == 0
+            || !self
+                .peek()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == b'_')
+        {
+            return None;
+        }
+        while self
+            .peek()
+            .is_some_and(|c| c.is_ascii_alphanumeric() || c == b'_')
+        {
+            self.at += 1;
+        }
+        Some((start, self.at))
     }
 
     fn peek(&self) -> Option<u8> {
@@ -310,6 +348,35 @@ mod tests {
         assert_eq!(d.lit.rax[1].value, -2.5);
         assert_eq!((d.lit.rax[1].start, d.lit.rax[1].end), (1016, 1020));
         assert!(declaration(b" j:=[[1,2,3,4,5,6],[0,0,0,0,0,0]];", 0, 1, 1).is_some());
+    }
+
+    #[test]
+    fn reads_a_named_target_and_leaves_the_rest_to_the_token_path() {
+        let text = b" \n  jHome_1 , v100, z10, tool0 \\WObj:=w;\nrest";
+        let m = named_moveabsj(text, 7).unwrap();
+        assert_eq!(&text[m.name.0..m.name.1], b"jHome_1");
+        assert_eq!(m.line, 8);
+        assert_eq!(m.extent.len, text.len() - 5);
+        assert_eq!((m.extent.newlines, m.extent.last_newline), (1, Some(1)));
+        for ok in [" j;", " j\\NoEOffs, v, z, t;", "\tj,v,z,t;"] {
+            assert!(named_moveabsj(ok.as_bytes(), 1).is_some(), "{ok}");
+        }
+        for text in [
+            " j{1}, v, z, t;",
+            " f(1), v, z, t;",
+            " r.x, v, z, t;",
+            " \\Conc, j, v, z, t;",
+            "j, v, z, t;",
+            " 2j, v, z, t;",
+            " j , v, z, t ! note\n;",
+            " j, \"v\", z, t;",
+            " jé, v, z, t;",
+            " j, v, z, t",
+            " j k, v, z, t;",
+            " [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]], v, z, t;",
+        ] {
+            assert!(named_moveabsj(text.as_bytes(), 1).is_none(), "{text}");
+        }
     }
 
     #[test]

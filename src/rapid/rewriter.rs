@@ -15,8 +15,8 @@ use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::scan::ScannedTarget;
 use super::statement::{
-    compensate_literal, declare, finding, plan_declaration, plan_moveabsj, Ctx, DeclWords, Plan,
-    MAX_NAME_BYTES,
+    compensate_literal, declare, finding, note_compensated_use, plan_declaration, plan_moveabsj,
+    Ctx, DeclWords, Plan, MAX_NAME_BYTES,
 };
 
 /// Default limit on a held statement, bytes.
@@ -124,7 +124,7 @@ struct LineCount {
 impl LineCount {
     fn note(&mut self, bytes: &[u8]) {
         if let Some(&last) = bytes.last() {
-            let newlines = bytes.iter().filter(|&&b| b == b'\n').count() as u64;
+            let newlines = crate::lines::count_line_feeds(bytes);
             self.note_counted(newlines, last == b'\n');
         }
     }
@@ -553,7 +553,9 @@ impl StreamRewriter {
                 }
                 match keyword(w) {
                     Some(Kw::MoveAbsJ) => {
-                        if !self.fast_moveabsj(&t, comp, out, events, scanned) {
+                        if !self.fast_moveabsj(&t, comp, out, events, scanned)
+                            && !self.fast_named_moveabsj(&t, out, events, scanned)
+                        {
                             self.hold(Mode::MoveAbsJ, &t);
                         }
                     }
@@ -675,6 +677,39 @@ impl StreamRewriter {
         true
     }
 
+    /// A `MoveAbsJ` whose target is a name that passes ([`note_compensated_use`]: declared
+    /// with a literal, compensated there), whole in the buffer in plain text: emitted
+    /// unchanged straight from the bytes, as [`plan_moveabsj`] would. `false` (nothing
+    /// done) sends every other case through the token path, which gives the findings.
+    fn fast_named_moveabsj(
+        &mut self,
+        kw: &Token,
+        out: &mut Vec<u8>,
+        events: &mut Vec<Event>,
+        scanned: &mut Vec<ScannedTarget>,
+    ) -> bool {
+        let rest = self
+            .buf
+            .get((kw.end - self.origin) as usize..)
+            .unwrap_or(&[]);
+        let Some(m) = fast::named_moveabsj(rest, self.lexer.line()) else {
+            return false;
+        };
+        let end = kw.end + m.extent.len as u64;
+        if end - kw.start > self.limit() {
+            return false;
+        }
+        let name = rest.get(m.name.0..m.name.1).unwrap_or(&[]);
+        if !note_compensated_use(&mut self.names, name, m.line) {
+            return false;
+        }
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
+        // The keyword holds no line feed.
+        self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
+        true
+    }
+
     /// The buffered bytes after the token `kw` (which the fast paths read).
     fn after(&self, kw: &Token) -> &[u8] {
         self.buf
@@ -790,7 +825,7 @@ impl StreamRewriter {
             .buf
             .get((self.hold_start - self.origin) as usize..a)
             .unwrap_or(&[]);
-        let head_newlines = held.iter().filter(|&&c| c == b'\n').count() as u64;
+        let head_newlines = crate::lines::count_line_feeds(held);
         self.emit_fast(
             self.hold_start,
             end,

@@ -294,6 +294,24 @@ pub(crate) fn plan_moveabsj(
     }
 }
 
+/// Notes a MoveAbsJ's use of `name` on `line` if it passes: declared with a literal value
+/// (already compensated), one target, not a routine parameter, not assigned since. `false`
+/// (nothing noted) in every other case, each a finding of [`named_target`].
+pub(crate) fn note_compensated_use(names: &mut Names, name: &[u8], line: u64) -> bool {
+    match names.get_mut(name) {
+        Some(e)
+            if e.storage != Storage::Param
+                && e.dims == 0
+                && e.assigned_line.is_none()
+                && e.literal =>
+        {
+            e.used_line.get_or_insert(line);
+            true
+        }
+        _ => false,
+    }
+}
+
 /// `MoveAbsJ name, …`: passes if `name` was declared with a literal (already compensated).
 fn named_target(
     _cur: &Cursor<'_>,
@@ -302,6 +320,9 @@ fn named_target(
     ctx: &mut Ctx<'_>,
     plan: &mut Plan,
 ) -> Result<(), RewriteError> {
+    if note_compensated_use(ctx.names, name.as_bytes(), at.line) {
+        return Ok(());
+    }
     let policy = ctx.options.policy;
     let (kind, message) = match ctx.names.get_mut(name.as_bytes()) {
         None => (
@@ -323,18 +344,15 @@ fn named_target(
                 e.assigned_line.unwrap_or(0)
             ),
         ),
-        Some(e) if !e.literal && e.storage == Storage::Pers => (
+        Some(e) if e.storage == Storage::Pers => (
             FindingKind::Pers,
             format!("`{name}` is a PERS declared without a value here (line {}): its value lives on the controller", e.decl_line),
         ),
-        Some(e) if !e.literal => (
+        // Declared without a literal: every other case passed above.
+        Some(e) => (
             FindingKind::RuntimeRecord,
             format!("`{name}` is declared without a literal value (line {}): it is built at run time", e.decl_line),
         ),
-        Some(e) => {
-            e.used_line.get_or_insert(at.line);
-            return Ok(());
-        }
     };
     finding(policy, kind, at, message, &mut plan.events)
 }
