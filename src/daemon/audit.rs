@@ -143,18 +143,10 @@ impl AuditRecord<'_> {
             Some(n) => json_str(n, out),
             None => out.extend_from_slice(b"null"),
         }
-        for (key, texts) in [("old_rax", self.old_rax), ("new_rax", self.new_rax)] {
-            out.extend_from_slice(b",\"");
-            out.extend_from_slice(key.as_bytes());
-            out.extend_from_slice(b"\":[");
-            for (k, t) in texts.iter().enumerate() {
-                if k > 0 {
-                    out.push(b',');
-                }
-                json_str(t, out);
-            }
-            out.push(b']');
-        }
+        out.extend_from_slice(b",\"old_rax\":");
+        json_texts(self.old_rax, out);
+        out.extend_from_slice(b",\"new_rax\":");
+        json_texts(self.new_rax, out);
         out.extend_from_slice(b",\"residual_mm\":");
         json_f64(self.residual_mm, out);
         out.extend_from_slice(b",\"orientation_residual_rad\":");
@@ -186,15 +178,39 @@ fn json_f64(v: f64, out: &mut Vec<u8>) {
     }
 }
 
+/// Whether `bytes` need no escape in a JSON string (the usual case: digits, names,
+/// addresses, hex): one branch-free scan.
+fn is_plain(bytes: &[u8]) -> bool {
+    bytes
+        .iter()
+        .fold(true, |ok, &b| ok & (b >= 0x20) & (b != b'"') & (b != b'\\'))
+}
+
+/// Appends six number texts as a JSON array of strings. Their buffer is checked once; only
+/// if something in it needs an escape is each text escaped on its own.
+fn json_texts(texts: &AxisTexts, out: &mut Vec<u8>) {
+    let plain = is_plain(texts.buffer().as_bytes());
+    out.push(b'[');
+    for (k, t) in texts.iter().enumerate() {
+        if k > 0 {
+            out.push(b',');
+        }
+        if plain {
+            out.push(b'"');
+            out.extend_from_slice(t.as_bytes());
+            out.push(b'"');
+        } else {
+            json_str(t, out);
+        }
+    }
+    out.push(b']');
+}
+
 /// Appends `s` as a JSON string: `"` and `\` escaped, control characters as `\u00XX`.
 fn json_str(s: &str, out: &mut Vec<u8>) {
     out.push(b'"');
     let bytes = s.as_bytes();
-    // The usual case (digits, names, addresses, hex) needs no escape: one branch-free scan.
-    let plain = bytes
-        .iter()
-        .fold(true, |ok, &b| ok & (b >= 0x20) & (b != b'"') & (b != b'\\'));
-    if plain {
+    if is_plain(bytes) {
         out.extend_from_slice(bytes);
         out.push(b'"');
         return;
@@ -364,6 +380,28 @@ mod tests {
         assert!(lines[2].contains("06.124Z") && lines[3].contains("\"session\":2"));
         assert!(lines[4].contains("[::1]:9") && lines[5].contains("\"bb\""));
         assert!(lines[6].contains("position") && lines[7].contains("\"params_sha256\":\"aa\""));
+    }
+
+    #[test]
+    fn six_texts_are_escaped_only_where_needed() {
+        // Plain texts whose buffer holds a tab between them (cut from a literal), plain
+        // texts alone, and a text that needs an escape: each array as serde_json writes it.
+        let tab_between = AxisTexts::from_spans(
+            "[[1,\t2,3,4,5,6]]",
+            [(2, 3), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14)],
+        )
+        .unwrap();
+        let plain = AxisTexts::from_strs(&["1", "-2.5", "3E+1", "4", ".5", "6."]);
+        let quoted = AxisTexts::from_strs(&["1", "2\"", "3\\", "\u{7}", "é", ""]);
+        for texts in [&tab_between, &plain, &quoted] {
+            let mut ours = Vec::new();
+            json_texts(texts, &mut ours);
+            let ours: serde_json::Value = serde_json::from_slice(&ours).unwrap();
+            assert_eq!(ours, serde_json::to_value(texts).unwrap(), "{texts:?}");
+        }
+        let mut out = Vec::new();
+        json_texts(&tab_between, &mut out);
+        assert_eq!(out, br#"["1","2","3","4","5","6"]"#);
     }
 
     #[test]

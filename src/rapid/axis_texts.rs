@@ -75,6 +75,12 @@ impl AxisTexts {
         self.buf.get(a..b)
     }
 
+    /// The buffer that holds every text (and, when taken from a literal, the separators
+    /// between them): escaping can be decided once for all six.
+    pub fn buffer(&self) -> &str {
+        &self.buf
+    }
+
     /// The texts in axis order.
     pub fn iter(&self) -> impl Iterator<Item = &str> + '_ {
         (0..self.len).filter_map(move |k| self.get(k))
