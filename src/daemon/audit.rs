@@ -81,8 +81,8 @@ impl AuditLog {
             .map_err(|_| std::io::Error::other("audit log lock poisoned"))?;
         // The fields a batch shares (time, session, peer; file checksum, mode) are
         // rendered once per run of records that agree on them.
-        let mut batch = Vec::with_capacity(records.len() * 320);
         let (mut head, mut tail) = (Vec::new(), Vec::new());
+        let mut line = Vec::with_capacity(320);
         let mut previous: Option<&AuditRecord<'_>> = None;
         for r in records {
             if !previous.is_some_and(|p| p.same_head(r)) {
@@ -93,12 +93,13 @@ impl AuditLog {
                 tail.clear();
                 r.write_tail(&mut tail);
             }
-            batch.extend_from_slice(&head);
-            r.write_body(&mut batch);
-            batch.extend_from_slice(&tail);
+            line.clear();
+            line.extend_from_slice(&head);
+            r.write_body(&mut line);
+            line.extend_from_slice(&tail);
+            file.write_all(&line)?;
             previous = Some(r);
         }
-        file.write_all(&batch)?;
         file.flush()
     }
 }
