@@ -58,33 +58,30 @@ impl Printed {
         0.5 / POW10[self.decimals]
     }
 
-    /// Appends the text to `out`.
+    /// Appends the text to `out`: the sign, the integer part, and the decimals with their
+    /// leading zeros (`0.0012`), each part by `itoa`.
     pub(crate) fn write_to(&self, out: &mut String) {
-        let d = self.decimals;
-        // Filled from the end: digits, least significant first, with at least `d + 1` of
-        // them (`0.0012`), the point after `d` of them, then the sign.
-        let mut text = [0u8; 32];
-        let mut at = text.len();
-        let mut m = self.scaled;
-        let mut written = 0;
-        while at > 2 && (m > 0 || written <= d) {
-            if written == d && d > 0 {
-                at -= 1;
-                text[at] = b'.';
-            }
-            at -= 1;
-            text[at] = b'0' + (m % 10) as u8;
-            m /= 10;
-            written += 1;
-        }
+        let d = self.decimals.min(MAX_DECIMALS);
+        let unit = POW10_U64[d];
         if self.negative {
-            at -= 1;
-            text[at] = b'-';
+            out.push('-');
         }
-        // Only ASCII digits, `.` and `-` were written.
-        out.push_str(std::str::from_utf8(&text[at..]).unwrap_or_default());
+        let mut digits = itoa::Buffer::new();
+        out.push_str(digits.format(self.scaled / unit));
+        if d > 0 {
+            out.push('.');
+            let fraction = digits.format(self.scaled % unit);
+            for _ in fraction.len()..d {
+                out.push('0');
+            }
+            out.push_str(fraction);
+        }
     }
 }
+
+/// `10^d` for the decimals printed, as integers.
+const POW10_U64: [u64; MAX_DECIMALS + 1] =
+    [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
 
 /// `value_deg` printed with `decimals` decimals, or fewer where the integer part leaves
 /// room for fewer within [`NUM_SIGNIFICANT_DIGITS`]; no `+`, and never `-0.0000`.
@@ -139,6 +136,47 @@ mod tests {
         assert_eq!(SIGNIFICANT_LIMIT, 10u64.pow(NUM_SIGNIFICANT_DIGITS as u32));
     }
 
+    /// The printer as first written: digits least significant first into a buffer, the
+    /// point after `decimals` of them, at least `decimals + 1` digits, then the sign.
+    fn digit_by_digit(p: &Printed) -> String {
+        let mut text = Vec::new();
+        let mut m = p.scaled;
+        let mut written = 0;
+        while m > 0 || written <= p.decimals {
+            if written == p.decimals && p.decimals > 0 {
+                text.push(b'.');
+            }
+            text.push(b'0' + (m % 10) as u8);
+            m /= 10;
+            written += 1;
+        }
+        if p.negative {
+            text.push(b'-');
+        }
+        text.reverse();
+        String::from_utf8(text).unwrap()
+    }
+
+    #[test]
+    fn the_parts_print_like_digit_by_digit() {
+        let mut cases = vec![(0, 0), (0, 4), (5, 4), (12, 4), (10_000, 4), (9_999_999, 7)];
+        cases.extend((0..=MAX_DECIMALS).map(|d| (10u64.pow(d as u32) - 1, d)));
+        cases.extend((0..=MAX_DECIMALS).map(|d| (10u64.pow(d as u32), d)));
+        cases.push((9_007_199_254_740_991, 0));
+        for (scaled, decimals) in cases {
+            for negative in [false, true] {
+                let p = Printed {
+                    scaled,
+                    decimals,
+                    negative,
+                };
+                let mut ours = String::from("x");
+                p.write_to(&mut ours);
+                assert_eq!(&ours[1..], digit_by_digit(&p), "{p:?}");
+            }
+        }
+    }
+
     #[test]
     fn fixed_decimals_without_plus_or_negative_zero() {
         assert_eq!(format_deg(96.76512, 4), "96.7651");
@@ -158,6 +196,15 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn every_printed_value_prints_like_digit_by_digit(v in -400.0f64..400.0, d in 0..=MAX_DECIMALS) {
+            if let Some(p) = Printed::of(v, d) {
+                let mut ours = String::new();
+                p.write_to(&mut ours);
+                prop_assert_eq!(ours, digit_by_digit(&p));
+            }
+        }
+
         #[test]
         fn print_is_close_and_short(v in -400.0f64..400.0, d in MIN_DECIMALS..=MAX_DECIMALS) {
             let text = format_deg(v, d);
