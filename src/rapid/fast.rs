@@ -24,59 +24,52 @@ pub(crate) struct Extent {
     pub last_newline: Option<usize>,
 }
 
-/// A `MoveAbsJ` statement with an inline literal, read from the bytes after its keyword.
+/// The target of a `MoveAbsJ` read by the fast path.
+// Lives on the stack for one statement; boxing the literal would allocate once per target.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug)]
+pub(crate) enum FastTarget {
+    /// An inline literal.
+    Literal(JointLiteral),
+    /// A plain name (no array element, record component or function call).
+    Name {
+        /// Its offsets in the bytes after the keyword.
+        span: (usize, usize),
+        /// Its 1-based line.
+        line: u64,
+    },
+}
+
+/// A `MoveAbsJ` statement read from the bytes after its keyword.
 #[derive(Debug)]
 pub(crate) struct FastMove {
     /// The target.
-    pub lit: JointLiteral,
+    pub target: FastTarget,
     /// Where the statement ends.
     pub extent: Extent,
 }
 
 /// Reads `bytes` (which follow a `MoveAbsJ` keyword ending at absolute offset `origin`, at
-/// `line` and `col`) through the statement's `;`, if it is a literal target in plain text.
+/// `line` and `col`) through the statement's `;`, if its target is a literal or a name in
+/// plain text. The statement is scanned once, whichever the target is.
 pub(crate) fn moveabsj(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastMove> {
-    let extent = plain_statement(bytes)?;
-    let text = &bytes[..extent.len];
-    let mut r = Reader { text, at: 0 };
-    let lit = r.literal(origin, line, col)?;
+    let (mut r, extent) = Reader::statement(bytes)?;
+    let first = r.text.iter().position(|&c| !is_blank(c))?;
+    let target = if r.text[first] == b'[' {
+        FastTarget::Literal(r.literal(origin, line, col)?)
+    } else {
+        let span = r.name()?;
+        r.blanks();
+        FastTarget::Name {
+            span,
+            line: line + crate::lines::count_line_feeds(&r.text[..span.0]),
+        }
+    };
     // The first argument ends here, at depth 0.
     if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
         return None;
     }
-    Some(FastMove { lit, extent })
-}
-
-/// A `MoveAbsJ` statement whose target is a plain name, read from the bytes after its
-/// keyword.
-#[derive(Debug)]
-pub(crate) struct FastNamed {
-    /// The name, offsets in the bytes after the keyword.
-    pub name: (usize, usize),
-    /// The name's 1-based line.
-    pub line: u64,
-    /// Where the statement ends.
-    pub extent: Extent,
-}
-
-/// Reads `bytes` (which follow a `MoveAbsJ` keyword on `line`) through the statement's
-/// `;`, if its first argument is a name alone, in plain text (no array element, record
-/// component or function call).
-pub(crate) fn named_moveabsj(bytes: &[u8], line: u64) -> Option<FastNamed> {
-    let extent = plain_statement(bytes)?;
-    let text = &bytes[..extent.len];
-    let mut r = Reader { text, at: 0 };
-    let name = r.name()?;
-    r.blanks();
-    // The first argument ends here, at depth 0.
-    if !matches!(r.peek(), Some(b',' | b'\\' | b';')) {
-        return None;
-    }
-    Some(FastNamed {
-        name,
-        line: line + crate::lines::count_line_feeds(&text[..name.0]),
-        extent,
-    })
+    Some(FastMove { target, extent })
 }
 
 /// `name := [[…],[…]];` after the `jointtarget` keyword of a declaration.
@@ -94,9 +87,7 @@ pub(crate) struct FastDecl {
 /// absolute offset `origin`, at `line` and `col`) through the `;`, if they are a name,
 /// `:=` and a literal value in plain text (no array, no other value).
 pub(crate) fn declaration(bytes: &[u8], origin: u64, line: u64, col: u64) -> Option<FastDecl> {
-    let extent = plain_statement(bytes)?;
-    let text = &bytes[..extent.len];
-    let mut r = Reader { text, at: 0 };
+    let (mut r, extent) = Reader::statement(bytes)?;
     let name = r.name()?;
     r.blanks();
     r.expect(b':')?;
@@ -181,6 +172,18 @@ struct Reader<'a> {
 }
 
 impl Reader<'_> {
+    /// A reader at the start of the plain statement that `bytes` begin with, and its extent.
+    fn statement(bytes: &[u8]) -> Option<(Reader<'_>, Extent)> {
+        let extent = plain_statement(bytes)?;
+        Some((
+            Reader {
+                text: &bytes[..extent.len],
+                at: 0,
+            },
+            extent,
+        ))
+    }
+
     /// Blanks, then `[[six],[six]]` and the blanks after it. The literal's line and column
     /// count from `line` and `col` at the start of the text.
     fn literal(&mut self, origin: u64, line: u64, col: u64) -> Option<JointLiteral> {
@@ -323,18 +326,35 @@ fn simple_number(bytes: &[u8]) -> Option<(usize, f64)> {
 mod tests {
     use super::*;
 
+    /// The literal target of a MoveAbsJ the fast path read.
+    fn literal(m: FastMove) -> JointLiteral {
+        match m.target {
+            FastTarget::Literal(lit) => lit,
+            FastTarget::Name { .. } => panic!("a name, not a literal"),
+        }
+    }
+
+    /// The name target (offsets, line) of a MoveAbsJ the fast path read.
+    fn named(m: &FastMove) -> Option<((usize, usize), u64)> {
+        match m.target {
+            FastTarget::Name { span, line } => Some((span, line)),
+            FastTarget::Literal(_) => None,
+        }
+    }
+
     #[test]
     fn reads_a_plain_literal_with_its_spans_and_position() {
         let text =
             b" [[-1.5,+2, - 3,.5,5.,9E-1],[9E9,9E+09,0,0,0,0]]\\NoEOffs, v100, fine, tool0;rest";
         let m = moveabsj(text, 100, 7, 9).unwrap();
         assert_eq!(m.extent.len, text.len() - 4);
-        assert_eq!((m.lit.line, m.lit.col), (7, 10));
-        let v: Vec<f64> = m.lit.rax.iter().map(|n| n.value).collect();
+        let lit = literal(m);
+        assert_eq!((lit.line, lit.col), (7, 10));
+        let v: Vec<f64> = lit.rax.iter().map(|n| n.value).collect();
         assert_eq!(v, [-1.5, 2.0, -3.0, 0.5, 5.0, 0.9]);
-        assert_eq!((m.lit.rax[0].start, m.lit.rax[0].end), (103, 107));
-        assert_eq!((m.lit.rax[2].start, m.lit.rax[2].end), (112, 115));
-        assert_eq!(m.lit.eax[1].value, 9e9);
+        assert_eq!((lit.rax[0].start, lit.rax[0].end), (103, 107));
+        assert_eq!((lit.rax[2].start, lit.rax[2].end), (112, 115));
+        assert_eq!(lit.eax[1].value, 9e9);
     }
 
     #[test]
@@ -353,13 +373,15 @@ mod tests {
     #[test]
     fn reads_a_named_target_and_leaves_the_rest_to_the_token_path() {
         let text = b" \n  jHome_1 , v100, z10, tool0 \\WObj:=w;\nrest";
-        let m = named_moveabsj(text, 7).unwrap();
-        assert_eq!(&text[m.name.0..m.name.1], b"jHome_1");
-        assert_eq!(m.line, 8);
+        let m = moveabsj(text, 0, 7, 1).unwrap();
+        let (span, line) = named(&m).unwrap();
+        assert_eq!(&text[span.0..span.1], b"jHome_1");
+        assert_eq!(line, 8);
         assert_eq!(m.extent.len, text.len() - 5);
         assert_eq!((m.extent.newlines, m.extent.last_newline), (1, Some(1)));
         for ok in [" j;", " j\\NoEOffs, v, z, t;", "\tj,v,z,t;"] {
-            assert!(named_moveabsj(ok.as_bytes(), 1).is_some(), "{ok}");
+            let m = moveabsj(ok.as_bytes(), 0, 1, 1);
+            assert!(m.as_ref().and_then(named).is_some(), "{ok}");
         }
         for text in [
             " j{1}, v, z, t;",
@@ -375,7 +397,8 @@ mod tests {
             " j k, v, z, t;",
             " [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]], v, z, t;",
         ] {
-            assert!(named_moveabsj(text.as_bytes(), 1).is_none(), "{text}");
+            let m = moveabsj(text.as_bytes(), 0, 1, 1);
+            assert!(m.as_ref().and_then(named).is_none(), "{text}");
         }
     }
 
@@ -434,7 +457,8 @@ mod tests {
         assert_eq!(m.extent.newlines, 3);
         assert_eq!(m.extent.last_newline, Some(53));
         assert_eq!(text[53], b'\n');
-        assert_eq!((m.lit.line, m.lit.col), (5, 3));
+        let lit = literal(m);
+        assert_eq!((lit.line, lit.col), (5, 3));
         let one = moveabsj(b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, z1, t;", 0, 1, 1).unwrap();
         assert_eq!((one.extent.newlines, one.extent.last_newline), (0, None));
     }
@@ -491,7 +515,8 @@ mod tests {
     #[test]
     fn the_line_and_column_follow_newlines() {
         let m = moveabsj(b"\r\n    [[1,2,3,4,5,6],[0,0,0,0,0,0]]\n , v100;", 0, 3, 20).unwrap();
-        assert_eq!((m.lit.line, m.lit.col), (4, 5));
+        let lit = literal(m);
+        assert_eq!((lit.line, lit.col), (4, 5));
     }
 
     #[test]
@@ -510,8 +535,11 @@ mod tests {
             b" [[1,2,3,4,5,6],[0,0,0,0,0,0]], v100",
             "  [[1,2,3,4,5,6],[0,0,0,0,0,0]], vé;".as_bytes(),
         ] {
+            // No literal is read from any of them (` jHome` is the name path's).
             assert!(
-                moveabsj(text, 0, 1, 1).is_none(),
+                moveabsj(text, 0, 1, 1)
+                    .filter(|m| named(m).is_none())
+                    .is_none(),
                 "{}",
                 String::from_utf8_lossy(text)
             );

@@ -6,7 +6,7 @@ use crate::compensate::Compensator;
 
 use super::axis_texts::AxisTexts;
 use super::error::{RewriteError, RewriteErrorKind};
-use super::fast;
+use super::fast::{self, FastTarget};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
 use super::jointtarget::{Cursor, JointLiteral};
@@ -553,9 +553,7 @@ impl StreamRewriter {
                 }
                 match keyword(w) {
                     Some(Kw::MoveAbsJ) => {
-                        if !self.fast_moveabsj(&t, comp, out, events, scanned)
-                            && !self.fast_named_moveabsj(&t, out, events, scanned)
-                        {
+                        if !self.fast_moveabsj(&t, comp, out, events, scanned) {
                             self.hold(Mode::MoveAbsJ, &t);
                         }
                     }
@@ -650,9 +648,11 @@ impl StreamRewriter {
         Ok(())
     }
 
-    /// A `MoveAbsJ` with an inline literal in plain text, whole in the buffer: planned and
-    /// emitted straight from the bytes ([`super::fast`]). `false` (nothing done) sends it
-    /// through the token path, which also reports every error.
+    /// A `MoveAbsJ` in plain text, whole in the buffer, with an inline literal or a name
+    /// that passes ([`note_compensated_use`]: declared with a literal, compensated there):
+    /// planned and emitted straight from the bytes ([`super::fast`]), as [`plan_moveabsj`]
+    /// would. `false` (nothing done) sends it through the token path, which also reports
+    /// every error and finding.
     fn fast_moveabsj(
         &mut self,
         kw: &Token,
@@ -661,60 +661,32 @@ impl StreamRewriter {
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
     ) -> bool {
-        let Some(m) = fast::moveabsj(self.after(kw), kw.end, self.lexer.line(), self.lexer.col())
-        else {
+        let rest = after(&self.buf, self.origin, kw);
+        let Some(m) = fast::moveabsj(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
             return false;
         };
         let end = kw.end + m.extent.len as u64;
         if end - kw.start > self.limit() {
             return false;
         }
-        let Some(plan) = self.plan_literal(&m.lit, None, comp) else {
-            return false;
+        let plan = match &m.target {
+            FastTarget::Literal(lit) => match self.plan_literal(lit, None, comp) {
+                Some(plan) => plan,
+                None => return false,
+            },
+            FastTarget::Name { span, line } => {
+                let name = rest.get(span.0..span.1).unwrap_or(&[]);
+                if !note_compensated_use(&mut self.names, name, *line) {
+                    return false;
+                }
+                let mut plan = std::mem::take(&mut self.plan);
+                plan.clear();
+                plan
+            }
         };
         // The keyword holds no line feed.
         self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
         true
-    }
-
-    /// A `MoveAbsJ` whose target is a name that passes ([`note_compensated_use`]: declared
-    /// with a literal, compensated there), whole in the buffer in plain text: emitted
-    /// unchanged straight from the bytes, as [`plan_moveabsj`] would. `false` (nothing
-    /// done) sends every other case through the token path, which gives the findings.
-    fn fast_named_moveabsj(
-        &mut self,
-        kw: &Token,
-        out: &mut Vec<u8>,
-        events: &mut Vec<Event>,
-        scanned: &mut Vec<ScannedTarget>,
-    ) -> bool {
-        let rest = self
-            .buf
-            .get((kw.end - self.origin) as usize..)
-            .unwrap_or(&[]);
-        let Some(m) = fast::named_moveabsj(rest, self.lexer.line()) else {
-            return false;
-        };
-        let end = kw.end + m.extent.len as u64;
-        if end - kw.start > self.limit() {
-            return false;
-        }
-        let name = rest.get(m.name.0..m.name.1).unwrap_or(&[]);
-        if !note_compensated_use(&mut self.names, name, m.line) {
-            return false;
-        }
-        let mut plan = std::mem::take(&mut self.plan);
-        plan.clear();
-        // The keyword holds no line feed.
-        self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
-        true
-    }
-
-    /// The buffered bytes after the token `kw` (which the fast paths read).
-    fn after(&self, kw: &Token) -> &[u8] {
-        self.buf
-            .get((kw.end - self.origin) as usize..)
-            .unwrap_or(&[])
     }
 
     /// The plan for one literal read by the fast path, or `None` (the plan buffer kept)
@@ -799,7 +771,7 @@ impl StreamRewriter {
         if words.storage == Storage::Pers {
             return false;
         }
-        let rest = self.after(kw);
+        let rest = after(&self.buf, self.origin, kw);
         let Some(d) = fast::declaration(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
             return false;
         };
@@ -886,6 +858,13 @@ impl StreamRewriter {
         scanned.append(&mut plan.scanned);
         self.plan = plan;
     }
+}
+
+/// The bytes after the token `kw` in `buf` (whose first byte is at absolute offset
+/// `origin`): what the fast paths read.
+fn after<'a>(buf: &'a [u8], origin: u64, kw: &Token) -> &'a [u8] {
+    buf.get((kw.end.saturating_sub(origin)) as usize..)
+        .unwrap_or(&[])
 }
 
 /// The bytes of `t` in `buf` (whose first byte is at absolute offset `origin`).
