@@ -255,6 +255,14 @@ impl Reader<'_> {
 
     /// Six comma-separated signed numbers and the closing `]`.
     fn six(&mut self, origin: u64) -> Option<[NumLit; 6]> {
+        match self.unused_axes(origin) {
+            Some(unused) => Some(unused),
+            None => self.six_numbers(origin),
+        }
+    }
+
+    /// [`Reader::six`], number by number.
+    fn six_numbers(&mut self, origin: u64) -> Option<[NumLit; 6]> {
         let mut out = [NumLit::default(); 6];
         for (k, slot) in out.iter_mut().enumerate() {
             self.blanks();
@@ -267,6 +275,22 @@ impl Reader<'_> {
         self.blanks();
         self.expect(b']')?;
         Some(out)
+    }
+
+    /// `9E9,9E9,9E9,9E9,9E9,9E9]`, the external axes of a robot that has none, as
+    /// [`Reader::six`] reads it, in one comparison.
+    fn unused_axes(&mut self, origin: u64) -> Option<[NumLit; 6]> {
+        const UNUSED: &[u8] = b"9E9,9E9,9E9,9E9,9E9,9E9]";
+        if !self.text.get(self.at..)?.starts_with(UNUSED) {
+            return None;
+        }
+        let first = origin + self.at as u64;
+        self.at += UNUSED.len();
+        Some(std::array::from_fn(|k| NumLit {
+            start: first + 4 * k as u64,
+            end: first + 4 * k as u64 + 3,
+            value: 9e9,
+        }))
     }
 
     /// An optional sign, white space, and a complete number literal that a separator ends.
@@ -509,6 +533,36 @@ mod tests {
             "9E9x",
         ] {
             assert_eq!(simple_number(t.as_bytes()), None, "{t}");
+        }
+    }
+
+    #[test]
+    fn unused_external_axes_read_as_number_by_number() {
+        let unused = b"9E9,9E9,9E9,9E9,9E9,9E9]";
+        for lead in 0..3 {
+            let mut text = vec![b'x'; lead];
+            text.extend_from_slice(unused);
+            text.extend_from_slice(b"], v100;");
+            let at = |k: usize| Reader { text: &text, at: k };
+            let (mut fast, mut slow) = (at(lead), at(lead));
+            let got = fast.unused_axes(100).unwrap();
+            assert_eq!(Some(got), slow.six_numbers(100), "{lead}");
+            assert_eq!(fast.at, slow.at);
+            assert_eq!(got[5].end, 100 + (lead + unused.len() - 1) as u64);
+        }
+        // Anything else is read number by number, or not at all.
+        for (text, value) in [
+            (&b"9E9,9E9,9E9,9E9,9E9,9E8]"[..], Some(9e8)),
+            (b"9E9,9E9,9E9,9E9,9E9 ,9E9]", Some(9e9)),
+            (b"9E9,9E9,9E9,9E9,9E9,9E9 ]", Some(9e9)),
+            (b"9E9,9E9,9E9,9E9,9E9,9E90]", Some(9e90)),
+            (b"9E9,9E9,9E9,9E9,9E9,9E9,9E9]", None),
+            (b"9E9,9E9,9E9,9E9,9E9,9E9", None),
+        ] {
+            let mut r = Reader { text, at: 0 };
+            assert!(r.unused_axes(0).is_none());
+            let mut r = Reader { text, at: 0 };
+            assert_eq!(r.six(0).map(|n| n[5].value), value);
         }
     }
 
