@@ -11,7 +11,7 @@
 
 use super::jointtarget::{JointLiteral, NumLit};
 use super::lexer::{is_blank, number_at};
-use super::number::{fast_prefix, parse_number};
+use super::number::{fast_prefix, parse_number, plain_decimal};
 
 /// Where a statement read by the fast path ends: the bytes after its keyword.
 #[derive(Clone, Copy, Debug)]
@@ -270,7 +270,10 @@ impl Reader<'_> {
                 self.expect(b',')?;
                 self.blanks();
             }
-            *slot = self.signed(origin)?;
+            *slot = match self.plain(origin) {
+                Some(n) => n,
+                None => self.signed(origin)?,
+            };
         }
         self.blanks();
         self.expect(b']')?;
@@ -291,6 +294,22 @@ impl Reader<'_> {
             end: first + 4 * k as u64 + 3,
             value: 9e9,
         }))
+    }
+
+    /// An optional `-` and a plain decimal ended by `,` or `]` ([`plain_decimal`]): what
+    /// [`Reader::signed`] reads there, in one pass; `None` (nothing read) for other forms.
+    fn plain(&mut self, origin: u64) -> Option<NumLit> {
+        let rest = self.text.get(self.at..)?;
+        let negative = rest.first() == Some(&b'-');
+        let sign = usize::from(negative);
+        let (n, value) = plain_decimal(rest.get(sign..)?)?;
+        let start = origin + self.at as u64;
+        self.at += sign + n;
+        Some(NumLit {
+            start,
+            end: origin + self.at as u64,
+            value: if negative { -value } else { value },
+        })
     }
 
     /// An optional sign, white space, and a complete number literal that a separator ends.
@@ -563,6 +582,67 @@ mod tests {
             assert!(r.unused_axes(0).is_none());
             let mut r = Reader { text, at: 0 };
             assert_eq!(r.six(0).map(|n| n[5].value), value);
+        }
+    }
+
+    #[test]
+    fn plain_decimals_read_as_the_general_reader_reads_them() {
+        let general = |t: &[u8]| {
+            let mut r = Reader { text: t, at: 0 };
+            r.signed(7).map(|n| (n, r.at))
+        };
+        let plain = |t: &[u8]| {
+            let mut r = Reader { text: t, at: 0 };
+            r.plain(7).map(|n| (n, r.at))
+        };
+        for t in [
+            "42.003,",
+            "-21.999]",
+            "0,",
+            "-0]",
+            ".5,",
+            "-.25]",
+            "5.,",
+            "174.6677,",
+            "123456789012345.6,",
+            "9007199254740992]",
+            "0.000000000000000001,",
+        ] {
+            let got = plain(t.as_bytes());
+            assert!(got.is_some(), "{t}");
+            assert_eq!(got, general(t.as_bytes()), "{t}");
+        }
+        assert!(plain(b"-0]").unwrap().0.value.is_sign_negative());
+        // Other forms are the general reader's (which may still read them).
+        for t in [
+            "9E9,",
+            "+1,",
+            "- 1,",
+            "1 ,",
+            "1",
+            "1x,",
+            ".,",
+            "-,",
+            "1.2.3,",
+            "1_,",
+            "9007199254740993,",
+            "12345678901234567890,",
+            "0.0000000000000000001,",
+            "1.5e3]",
+        ] {
+            assert_eq!(plain(t.as_bytes()), None, "{t}");
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn plain_decimals_agree_with_the_general_reader(t in "[-+]?[0-9.]{0,22}[,\\] E]?") {
+            let mut p = Reader { text: t.as_bytes(), at: 0 };
+            if let Some(n) = p.plain(3) {
+                let mut g = Reader { text: t.as_bytes(), at: 0 };
+                proptest::prop_assert_eq!(g.signed(3), Some(n));
+                proptest::prop_assert_eq!(g.at, p.at);
+            }
         }
     }
 
