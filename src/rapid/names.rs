@@ -70,7 +70,16 @@ impl Names {
 
     /// Declares `name` in the current scope (a redeclaration replaces the entry).
     pub fn declare(&mut self, name: &[u8], entry: Entry) {
-        let key: Vec<u8> = name.iter().map(|c| c.to_ascii_lowercase()).collect();
+        self.insert(Names::key(name), entry);
+    }
+
+    /// The table's key for `name` (names are case-insensitive).
+    pub fn key(name: &[u8]) -> Vec<u8> {
+        name.iter().map(|c| c.to_ascii_lowercase()).collect()
+    }
+
+    /// Declares the name whose [`Names::key`] is `key` in the current scope.
+    pub fn insert(&mut self, key: Vec<u8>, entry: Entry) {
         if self.in_routine {
             self.routine.insert(key, entry);
         } else {

@@ -564,10 +564,10 @@ pub(crate) fn declare(
     dims: usize,
     line: u64,
 ) {
-    let key = name.clone().into_bytes();
+    let key = Names::key(name.as_bytes());
     let module_local = words.local && !names.in_routine();
-    names.declare(
-        &key,
+    names.insert(
+        key,
         Entry {
             display: name,
             storage: words.storage,
