@@ -1,7 +1,9 @@
 //! The daemon in the motion path, measured against the mock controller alone, in one run:
 //! - `stream_200k`: a 200 000-statement program (half MoveAbsJ) streamed straight to the
 //!   mock, and through the daemon; throughput in program bytes per second. The daemon's
-//!   resident memory is sampled while it streams and printed.
+//!   resident memory is sampled while it streams and printed, and so is the same
+//!   comparison with the two streams alternating (medians of eight pairs), which a drift
+//!   of the machine's speed during the run cannot bias.
 //! - `roundtrip`: one inline MoveAbsJ and its acknowledgement, straight and through the
 //!   daemon; the difference of the medians is the latency the daemon adds.
 //! - `rewrite_200k`, `rewrite_one`: the rewriter alone (no sockets) on the same program,
@@ -99,6 +101,47 @@ fn stream_200k(c: &mut Criterion) {
         rss.iter().max().unwrap_or(&0),
         rss.len()
     );
+    interleaved(&rig, &program, moves);
+}
+
+/// The same comparison with the two streams alternating, so that a drift of the machine's
+/// speed during the run (this VM's drifts by up to 1.8×) falls on both alike: medians of
+/// `PAIRS` pairs and the median of the pairs' ratios.
+fn interleaved(rig: &Rig, program: &[u8], moves: usize) {
+    const PAIRS: usize = 8;
+    let time = |addr| {
+        let t = std::time::Instant::now();
+        stream(addr, program, moves, None);
+        t.elapsed().as_secs_f64() * 1e3
+    };
+    let (mut direct, mut through, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..PAIRS {
+        let d = time(rig.mock.addr);
+        let t = time(rig.daemon.addr);
+        direct.push(d);
+        through.push(t);
+        ratio.push(d / t);
+    }
+    println!(
+        "interleaved, {PAIRS} pairs: direct median {:.1} ms, through the daemon median {:.1} ms, \
+         throughput of direct median {:.0} % (pairs {:.0}–{:.0} %)",
+        median(&mut direct),
+        median(&mut through),
+        median(&mut ratio) * 100.0,
+        ratio.iter().copied().fold(f64::INFINITY, f64::min) * 100.0,
+        ratio.iter().copied().fold(0.0, f64::max) * 100.0,
+    );
+}
+
+/// The median of `v` (sorted in place).
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// A connection that sends one MoveAbsJ at a time and waits for its `ACK`.
