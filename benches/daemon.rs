@@ -12,12 +12,13 @@
 //!
 //! Both use the real binaries (`abscomp serve`, `abscomp mock-controller`, bench profile)
 //! over 127.0.0.1. The mock keeps no ledger here, so that it is as fast as it can be and the
-//! daemon's share shows; the daemon's audit log is a file in a temporary directory. Run:
+//! daemon's share shows; the daemon's audit log is a file in a temporary directory, emptied
+//! before each stream through the daemon (outside the timing). Run:
 //! `cargo bench --bench daemon -- --warm-up-time 1 --measurement-time 5`.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::Mutex;
@@ -33,8 +34,18 @@ static RSS_KB: Mutex<Vec<u64>> = Mutex::new(Vec::new());
 
 struct Rig {
     _dir: tempfile::TempDir,
+    /// The daemon's audit log (about 43 MB per stream of the 200k program).
+    audit: std::path::PathBuf,
     mock: Proc,
     daemon: Proc,
+}
+
+impl Rig {
+    /// Empties the audit log, so that a bench run does not fill the disk; the daemon
+    /// appends, so its next record starts the file again.
+    fn truncate_audit(&self) {
+        std::fs::File::create(&self.audit).unwrap();
+    }
 }
 
 fn rig() -> Rig {
@@ -53,6 +64,7 @@ fn rig() -> Rig {
     );
     Rig {
         _dir: dir,
+        audit,
         mock,
         daemon,
     }
@@ -91,7 +103,12 @@ fn stream_200k(c: &mut Criterion) {
         b.iter(|| stream(rig.mock.addr, &program, moves, None))
     });
     g.bench_function("through_daemon", |b| {
-        b.iter(|| stream(rig.daemon.addr, &program, moves, Some(&rig.daemon)))
+        // The log is emptied before each stream, outside the timing.
+        b.iter_batched(
+            || rig.truncate_audit(),
+            |()| stream(rig.daemon.addr, &program, moves, Some(&rig.daemon)),
+            BatchSize::PerIteration,
+        )
     });
     g.finish();
     let rss = RSS_KB.lock().unwrap();
@@ -116,6 +133,7 @@ fn interleaved(rig: &Rig, program: &[u8], moves: usize) {
     };
     let (mut direct, mut through, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..PAIRS {
+        rig.truncate_audit();
         let d = time(rig.mock.addr);
         let t = time(rig.daemon.addr);
         direct.push(d);
