@@ -497,7 +497,9 @@ impl Uplink {
                 reason: format!("writing to the controller failed ({e})"),
             })),
             Ok(Ok(())) => {
-                self.lines_forwarded += crate::lines::count_line_feeds(&self.out);
+                // Everything the rewriter emitted is in `out`, now written: its own count
+                // of line feeds is the count forwarded.
+                self.lines_forwarded = self.ctx.rewriter.emitted_line_feeds();
                 self.bytes_forwarded += self.out.len() as u64;
                 self.out.clear();
                 Ok(())

@@ -259,6 +259,11 @@ impl StreamRewriter {
         self.lines.line()
     }
 
+    /// Line feeds emitted to `out` so far (replacement texts hold none).
+    pub fn emitted_line_feeds(&self) -> u64 {
+        self.lines.newlines
+    }
+
     /// Bytes received but not yet emitted (held or pending), for monitoring.
     pub fn held_bytes(&self) -> u64 {
         self.lexer.pos() - self.emitted
@@ -619,8 +624,7 @@ impl StreamRewriter {
         scanned: &mut Vec<ScannedTarget>,
     ) -> Result<(), RewriteError> {
         let toks = std::mem::take(&mut self.toks);
-        let mut plan = std::mem::take(&mut self.plan);
-        plan.clear();
+        let mut plan = self.take_plan();
         let result = {
             let mut cur = Cursor {
                 toks: &toks,
@@ -679,14 +683,19 @@ impl StreamRewriter {
                 if !note_compensated_use(&mut self.names, name, *line) {
                     return false;
                 }
-                let mut plan = std::mem::take(&mut self.plan);
-                plan.clear();
-                plan
+                self.take_plan()
             }
         };
         // The keyword holds no line feed.
         self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
         true
+    }
+
+    /// The reused plan buffer, emptied (hand it back through `self.plan` once used).
+    fn take_plan(&mut self) -> Plan {
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
+        plan
     }
 
     /// The plan for one literal read by the fast path, or `None` (the plan buffer kept)
@@ -697,8 +706,7 @@ impl StreamRewriter {
         name: Option<String>,
         comp: Option<&Compensator>,
     ) -> Option<Plan> {
-        let mut plan = std::mem::take(&mut self.plan);
-        plan.clear();
+        let mut plan = self.take_plan();
         let cur = Cursor {
             toks: &[],
             i: 0,
