@@ -116,7 +116,11 @@ fn sigterm_during_a_stream_ends_the_session_cleanly_and_exits_0() {
     }
     // Half a statement is on its way when the stop comes: it must never arrive.
     s.write(b"MoveAbsJ [[10,20,\n").unwrap();
+    let from = daemon.log_len();
     daemon.signal("TERM");
+    // The rest is sent once the stop is in force (logged after it), so that the daemon
+    // cannot read it first and refuse the broken statement instead of stopping.
+    daemon.wait_log("stopped accepting", from);
     for line in &program[5..] {
         if s.write(line.as_bytes()).is_err() {
             break;
