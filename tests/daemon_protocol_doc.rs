@@ -110,11 +110,26 @@ fn the_module_scans_cleanly_with_our_rapid_scanner() {
     let scan = scan_targets(m.as_bytes()).unwrap();
     assert!(scan.targets.is_empty(), "{:?}", scan.targets);
     assert!(scan.statements > 200, "{} statements", scan.statements);
-    // The only target text cannot reach is the module's own run-time record.
-    assert!(!scan.findings.is_empty());
-    for f in &scan.findings {
-        assert_eq!(f.kind, FindingKind::RuntimeRecord, "{f}");
+    // The only target text cannot reach is the module's own run-time record; the rest
+    // is the control flow and the routine calls a server module is made of (it runs on
+    // the controller, not through the daemon).
+    let records: Vec<_> = scan
+        .findings
+        .iter()
+        .filter(|f| f.kind == FindingKind::RuntimeRecord)
+        .collect();
+    assert!(!records.is_empty());
+    for f in records {
         assert!(f.message.contains("abs_target"), "{f}");
+    }
+    for f in &scan.findings {
+        assert!(
+            matches!(
+                f.kind,
+                FindingKind::RuntimeRecord | FindingKind::ControlFlow | FindingKind::Unrecognized
+            ),
+            "{f}"
+        );
     }
 }
 

@@ -10,7 +10,7 @@ mod daemon_support;
 
 use std::path::PathBuf;
 
-use abscomp::rapid::RewriteOptions;
+use abscomp::rapid::{Policy, RewriteOptions};
 use daemon_support::*;
 
 /// The sample programs (not their expected rewrites), and the stress program if shared/ is
@@ -54,15 +54,40 @@ fn every_sample_arrives_as_the_rewriter_makes_it_whatever_the_segmentation() {
     let dir = tempfile::tempdir().unwrap();
     let p = params("paper-table-ii-smr.toml");
     let capture = dir.path().join("capture.bin");
-    let (mock, daemon, _audit) =
-        Proc::cell(&p, &["--capture", capture.to_str().unwrap()], dir.path());
+    // Under `warn`: the stress program holds compact IFs and MoveJs, which are findings
+    // (PROTOCOL.md §3.2) that `warn` forwards; the samples have none.
+    let mock = Proc::mock(&[
+        "--truth",
+        p.to_str().unwrap(),
+        "--capture",
+        capture.to_str().unwrap(),
+    ]);
+    let audit = dir.path().join("audit.jsonl");
+    let daemon = Proc::daemon(
+        mock.addr,
+        &[
+            "--params",
+            p.to_str().unwrap(),
+            "--audit-log",
+            audit.to_str().unwrap(),
+            "--policy",
+            "warn",
+        ],
+    );
     // Whole, in pieces of 1 to 3 bytes, in pieces of 1 to 500 bytes.
     let splits: [Option<usize>; 3] = [None, Some(3), Some(500)];
     let mut sessions = 0;
     let mut offset = 0usize;
     for file in programs() {
         let input = std::fs::read(&file).unwrap();
-        let want = expected_rewrite(&input, &p, RewriteOptions::default());
+        let want = expected_rewrite(
+            &input,
+            &p,
+            RewriteOptions {
+                policy: Policy::Warn,
+                ..RewriteOptions::default()
+            },
+        );
         let want_replies = mock_replies(&want);
         for (k, split) in splits.iter().enumerate() {
             let mut s = Sender::connect(daemon.addr);

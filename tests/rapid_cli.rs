@@ -11,7 +11,7 @@ use std::process::{Command, Output, Stdio};
 
 use abscomp::config::ParamFile;
 use abscomp::kinematics::ErrorParams;
-use abscomp::rapid::{rewrite_all, RewriteOptions};
+use abscomp::rapid::{rewrite_all, Policy, RewriteOptions};
 use rapid_support::{data_path, table_ii};
 
 fn params(dir: &Path) -> PathBuf {
@@ -65,6 +65,9 @@ fn rewrites_a_file_into_a_file_with_a_summary_and_a_report() {
             s(&out),
             "--report",
             s(&report),
+            // The program calls routines and holds a MoveL: findings (PROTOCOL.md §3.2).
+            "--policy",
+            "warn",
         ],
         None,
     );
@@ -74,13 +77,16 @@ fn rewrites_a_file_into_a_file_with_a_summary_and_a_report() {
     let want = rewrite_all(
         &std::fs::read(&input).unwrap(),
         &table_ii(),
-        RewriteOptions::default(),
+        RewriteOptions {
+            policy: Policy::Warn,
+            ..RewriteOptions::default()
+        },
     )
     .unwrap();
     assert_eq!(std::fs::read(&out).unwrap(), want.output);
     assert!(
         stderr.contains(&format!(
-            "{} statements, 5 targets rewritten, 0 findings",
+            "{} statements, 5 targets rewritten, 5 findings",
             want.statements
         )),
         "{stderr}"
@@ -88,7 +94,8 @@ fn rewrites_a_file_into_a_file_with_a_summary_and_a_report() {
     let mut rdr = csv::Reader::from_path(&report).unwrap();
     assert_eq!(rdr.headers().unwrap().len(), 20);
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
-    assert_eq!(rows.len(), 5);
+    assert_eq!(rows.len(), 10);
+    assert_eq!(rows.iter().filter(|r| &r[0] == "rewritten").count(), 5);
     assert_eq!(&rows[0][0], "rewritten");
     assert_eq!(&rows[0][3], "JointTarget_Home");
     assert_eq!(&rows[0][8], "30");
@@ -106,12 +113,21 @@ fn pipes_stdin_to_stdout() {
     let p = params(dir.path());
     let input = std::fs::read(data_path("multimove.mod")).unwrap();
     let o = abscomp(
-        &["rewrite", "--params", s(&p), "--decimals", "3"],
+        &[
+            "rewrite",
+            "--params",
+            s(&p),
+            "--decimals",
+            "3",
+            "--policy",
+            "warn",
+        ],
         Some(&input),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let opts = RewriteOptions {
         decimals: 3,
+        policy: Policy::Warn,
         ..RewriteOptions::default()
     };
     assert_eq!(

@@ -100,9 +100,9 @@ fn array_element_of_an_array_filled_in_a_loop() {
     let src = "MODULE M
   VAR jointtarget J{3} := [[[0,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]],[[1,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]],[[2,0,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]]];
   PROC fill()
-    FOR idx FROM 1 TO 3 DO
-      J{idx} := CalcJointT(pPath{idx}, tool0);
-    ENDFOR
+    J{1} := CalcJointT(pPath{1}, tool0);
+    J{2} := CalcJointT(pPath{2}, tool0);
+    J{3} := CalcJointT(pPath{3}, tool0);
   ENDPROC
   PROC main()
     MoveAbsJ J{idx + 1}, v100, fine, tool0;
@@ -296,7 +296,7 @@ fn stingy() -> Compensator {
 
 #[test]
 fn refusals_are_errors_under_both_policies() {
-    let cases: [(&str, u64, &str); 3] = [
+    let cases: [(&str, u64, &str); 2] = [
         // outside the joint limits of joint 3 (-90..70)
         (
             "MODULE M\n  PROC main()\n    MoveAbsJ [[0,0,85,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n  ENDPROC\nENDMODULE\n",
@@ -308,12 +308,6 @@ fn refusals_are_errors_under_both_policies() {
             "MODULE M\n  CONST jointtarget jBad := [[0,115,0,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nENDMODULE\n",
             2,
             "outside_limits",
-        ),
-        // not a finite number
-        (
-            "MODULE M\n  PROC main()\n    MoveAbsJ [[0,0,0,0,1E999,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n  ENDPROC\nENDMODULE\n",
-            3,
-            "not_finite",
         ),
     ];
     for policy in [Policy::Reject, Policy::Warn] {
@@ -383,7 +377,20 @@ fn malformed_targets_are_errors_under_both_policies() {
         ),
         (
             "MoveAbsJ [[1,2,3,4,5,6],[9E,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;",
-            "eax_a",
+            "`9E` is not a complete number",
+        ),
+        // not finite: a robot axis, an external axis
+        (
+            "MoveAbsJ [[0,0,0,0,1E999,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;",
+            "`1E999` is not a finite number",
+        ),
+        (
+            "MoveAbsJ [[0,0,0,0,30,0],[1e400,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;",
+            "`1e400` is not a finite number",
+        ),
+        (
+            "CONST jointtarget jX := [[0,0,0,0,30,0],[9E9,9E9,-1E999,9E9,9E9,9E9]];",
+            "`1E999` is not a finite number",
         ),
         ("MoveAbsJ , v100, fine, tool0;", "no target"),
         (
@@ -420,11 +427,15 @@ fn unterminated_target_statement_is_an_error_and_is_not_emitted() {
     assert_eq!(err.kind, RewriteErrorKind::Unterminated);
     assert_eq!((err.line, err.column), (3, 5));
     assert_eq!(run.output, b"MODULE M\n  PROC main()\n    ");
-    // An unterminated statement without a target is just text.
+    // Every statement is held to its `;`: one without a target is an error all the same,
+    // and nothing of it is emitted.
     let src = "MODULE M\n  TPWrite \"no semicolon\"";
     let run = run_chunked(src.as_bytes(), &[3], &table_ii(), opts(Policy::Reject));
-    assert!(run.error.is_none());
-    assert_eq!(run.output, src.as_bytes());
+    assert_eq!(
+        run.error.map(|e| (e.kind, e.line, e.column)),
+        Some((RewriteErrorKind::Unterminated, 2, 3))
+    );
+    assert_eq!(run.output, b"MODULE M\n  ");
 }
 
 #[test]

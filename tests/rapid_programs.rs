@@ -7,22 +7,34 @@
 
 mod rapid_support;
 
-use abscomp::rapid::{rewrite_all, scan_targets, RewriteOptions};
+use abscomp::rapid::{rewrite_all, scan_targets, Event, Policy, RewriteOptions};
 use rapid_support::{changes, data_path, first_diff, restore_numbers, run_chunked, table_ii, zero};
 
 /// Each program with the number of targets a rewrite must compensate, counted by hand:
 /// inline MoveAbsJ targets plus declared values (each array element counts); named
-/// MoveAbsJ, MoveExtJ and commented-out moves count nothing.
-const PROGRAMS: [(&str, usize); 4] = [
-    // 5 inline MoveAbsJ (one more in a comment)
-    ("robodk_style.mod", 5),
-    // 4 declarations + 1 inline (named moves pass; one commented)
-    ("robotstudio_style.mod", 5),
-    // jSafe{4} + jGrind1 + jGrind2 + jTrackOnly + 2 inline (one more in a comment)
-    ("backup_style.mod", 9),
-    // jWait + 3 inline with \ID (one more in a comment)
-    ("multimove.mod", 4),
+/// MoveAbsJ, MoveExtJ and commented-out moves count nothing. Then the line of each
+/// statement the daemon would not forward (PROTOCOL.md §3.2), also counted by hand: these
+/// programs are rewritten under `warn`, and under `reject` the first of them is the error.
+const PROGRAMS: [(&str, usize, &[u64]); 4] = [
+    // 5 inline MoveAbsJ (one more in a comment); two MoveL
+    ("robodk_style.mod", 5, &[25, 28]),
+    // 4 declarations + 1 inline (named moves pass; one commented); two routine calls, a
+    // MoveL, a MoveJ and a Stop
+    ("robotstudio_style.mod", 5, &[17, 18, 24, 25, 35]),
+    // jSafe{4} + jGrind1 + jGrind2 + jTrackOnly + 2 inline (one more in a comment); a
+    // compact IF, and a TEST with two CASEs, DEFAULT and ENDTEST
+    ("backup_style.mod", 9, &[19, 21, 22, 26, 28, 31]),
+    // jWait + 3 inline with \ID (one more in a comment); the MultiMove synchronisation
+    ("multimove.mod", 4, &[12, 13, 18, 20]),
 ];
+
+/// These programs hold statements the daemon does not forward under `reject`.
+fn warn() -> RewriteOptions {
+    RewriteOptions {
+        policy: Policy::Warn,
+        ..RewriteOptions::default()
+    }
+}
 
 fn read(name: &str) -> Vec<u8> {
     std::fs::read(data_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
@@ -31,12 +43,21 @@ fn read(name: &str) -> Vec<u8> {
 #[test]
 fn programs_rewrite_only_their_target_numbers() {
     let comp = table_ii();
-    for (name, count) in PROGRAMS {
+    for (name, count, refused) in PROGRAMS {
         let input = read(name);
-        let out = rewrite_all(&input, &comp, RewriteOptions::default())
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let out = rewrite_all(&input, &comp, warn()).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(out.rewritten as usize, count, "{name}: rewritten targets");
-        assert_eq!(out.findings, 0, "{name}");
+        let lines: Vec<u64> = out
+            .events
+            .iter()
+            .filter_map(|e| match e {
+                Event::Finding(f) => Some(f.line),
+                Event::Rewritten(_) => None,
+            })
+            .collect();
+        assert_eq!(lines, refused, "{name}: findings");
+        let err = rewrite_all(&input, &comp, RewriteOptions::default()).unwrap_err();
+        assert_eq!(err.line, refused[0], "{name}: {err}");
         assert_ne!(out.output, input, "{name}: nothing changed");
         let restored = restore_numbers(&input, &out.output);
         assert!(
@@ -50,9 +71,9 @@ fn programs_rewrite_only_their_target_numbers() {
 #[test]
 fn rescanning_the_output_finds_the_compensated_values() {
     let comp = table_ii();
-    for (name, _) in PROGRAMS {
+    for (name, _, _) in PROGRAMS {
         let input = read(name);
-        let out = rewrite_all(&input, &comp, RewriteOptions::default()).unwrap();
+        let out = rewrite_all(&input, &comp, warn()).unwrap();
         let before = scan_targets(&input).unwrap();
         let after = scan_targets(&out.output).unwrap();
         assert_eq!(before.targets.len(), after.targets.len(), "{name}");
@@ -84,9 +105,9 @@ fn rescanning_the_output_finds_the_compensated_values() {
 #[test]
 fn zero_error_parameters_give_a_byte_identical_program() {
     let comp = zero();
-    for (name, count) in PROGRAMS {
+    for (name, count, _) in PROGRAMS {
         let input = read(name);
-        let out = rewrite_all(&input, &comp, RewriteOptions::default()).unwrap();
+        let out = rewrite_all(&input, &comp, warn()).unwrap();
         assert!(
             out.output == input,
             "{name}: {}",
@@ -106,15 +127,15 @@ fn zero_error_parameters_give_a_byte_identical_program() {
 fn programs_give_the_same_output_in_random_chunks() {
     let comp = table_ii();
     let mut rng = abscomp::sim::Rng::new(42);
-    for (name, _) in PROGRAMS {
+    for (name, _, _) in PROGRAMS {
         let input = read(name);
-        let whole = rewrite_all(&input, &comp, RewriteOptions::default()).unwrap();
+        let whole = rewrite_all(&input, &comp, warn()).unwrap();
         for _ in 0..20 {
             let mut cuts: Vec<usize> = (0..1 + rng.below(12))
                 .map(|_| rng.below(input.len() + 1))
                 .collect();
             cuts.sort_unstable();
-            let run = run_chunked(&input, &cuts, &comp, RewriteOptions::default());
+            let run = run_chunked(&input, &cuts, &comp, warn());
             assert!(run.error.is_none(), "{name} {cuts:?}: {:?}", run.error);
             assert!(run.output == whole.output, "{name} {cuts:?}");
             assert_eq!(run.events, whole.events, "{name} {cuts:?}");
@@ -125,12 +146,12 @@ fn programs_give_the_same_output_in_random_chunks() {
 #[test]
 fn program_framing_passes_through() {
     let comp = table_ii();
-    let robodk = rewrite_all(&read("robodk_style.mod"), &comp, RewriteOptions::default()).unwrap();
+    let robodk = rewrite_all(&read("robodk_style.mod"), &comp, warn()).unwrap();
     assert!(robodk
         .output
         .starts_with(b"%%%\n  VERSION:1\n  LANGUAGE:ENGLISH\n%%%\n"));
     let backup_in = read("backup_style.mod");
-    let backup = rewrite_all(&backup_in, &comp, RewriteOptions::default()).unwrap();
+    let backup = rewrite_all(&backup_in, &comp, warn()).unwrap();
     let crlf = |v: &[u8]| v.windows(2).filter(|w| w == b"\r\n").count();
     assert_eq!(crlf(&backup.output), crlf(&backup_in));
     assert!(crlf(&backup_in) > 30);
@@ -144,7 +165,7 @@ fn program_framing_passes_through() {
         text.contains("MoveExtJ [[0,0,0,0,0,0],[2250.5,9E+09"),
         "MoveExtJ untouched"
     );
-    let multi = rewrite_all(&read("multimove.mod"), &comp, RewriteOptions::default()).unwrap();
+    let multi = rewrite_all(&read("multimove.mod"), &comp, warn()).unwrap();
     let text = String::from_utf8(multi.output).unwrap();
     assert!(text.starts_with("MODULE 1_T_ROB1\n"));
     assert_eq!(text.matches("\\ID:=").count(), 4);

@@ -218,7 +218,9 @@ proptest! {
     fn random_programs_change_only_target_numbers(seed in any::<u64>()) {
         let src = program(seed, false);
         let comp = table_ii();
-        let out = rewrite_all(src.as_bytes(), &comp, RewriteOptions::default());
+        // Under `warn`: the programs hold a MoveJ and a compact IF, which are findings.
+        let warn = RewriteOptions { policy: Policy::Warn, ..RewriteOptions::default() };
+        let out = rewrite_all(src.as_bytes(), &comp, warn);
         let out = match out {
             Ok(o) => o,
             // Only an undeclared-name-free program of ours can fail by a refusal.
@@ -339,13 +341,12 @@ fn whole_as_bytewise(
     whole
 }
 
-/// `MoveAbsJ name, …` in every shape the fast path takes or must leave to the token path
-/// (a name that passes, in other case, split over lines, with a switch, a comment or a
-/// `\WObj` after; and each kind of name that is a finding), fed whole and byte by byte
-/// under both policies: the same output, events and errors. The use the fast path notes
-/// shows in a later finding that names its line.
+/// `MoveAbsJ name, …` in every shape (a name that passes, in other case, split over lines,
+/// with a switch, a comment or a `\WObj` after; and each kind of name that is a finding),
+/// fed whole and byte by byte under both policies: the same output, events and errors.
+/// The noted use shows in a later finding that names its line.
 #[test]
-fn named_moveabsj_agrees_between_the_fast_and_the_token_path() {
+fn named_moveabsj_gives_the_same_result_whole_and_byte_by_byte() {
     let good = "[[10,20,-10,30,40,15],[9E9,9E9,9E9,9E9,9E9,9E9]]";
     let src = format!(
         "MODULE Named
@@ -357,7 +358,7 @@ fn named_moveabsj_agrees_between_the_fast_and_the_token_path() {
   PROC main()
     MoveAbsJ a, v100, fine, tool0;
     MoveAbsJ A\\NoEOffs, v100, fine, tool0;
-    moveabsj a;
+    moveabsj a, v100, fine, tool0;
     MoveAbsJ
       a ,
       v100, z10, tool0;
@@ -415,11 +416,10 @@ ENDMODULE
     }
 }
 
-/// The realistic programs and the golden samples, fed whole (where an inline `MoveAbsJ`
-/// in plain text is read straight from the bytes) and byte by byte (where every statement
-/// goes through tokens), give the same output, events and errors under both policies.
+/// The realistic programs and the golden samples, fed whole and byte by byte, give the same
+/// output, events and errors under both policies.
 #[test]
-fn the_fast_and_the_token_path_agree_on_every_sample() {
+fn every_sample_gives_the_same_result_whole_and_byte_by_byte() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files: Vec<std::path::PathBuf> = Vec::new();
     for dir in ["tests/data/rapid", "protocol/samples"] {
@@ -444,11 +444,10 @@ fn the_fast_and_the_token_path_agree_on_every_sample() {
     assert!(rewritten > 50, "{rewritten}");
 }
 
-/// Declarations of every form the token path knows, and targets a compensator refuses:
-/// fed whole (plain `CONST`/`VAR` declarations with a literal are read straight from the
-/// bytes) and byte by byte (all through tokens), the same output, events and errors.
+/// Declarations of every form, and targets a compensator refuses: fed whole and byte by
+/// byte, the same output, events and errors.
 #[test]
-fn declarations_agree_between_the_fast_and_the_token_path() {
+fn declarations_give_the_same_result_whole_and_byte_by_byte() {
     let lit = |q: &str| format!("[[{q}],[9E9,9E9,9E9,9E9,9E9,9E9]]");
     let good = lit("10,20,-10,30,40,15");
     let far = lit("10,20,-10,30,40,400");

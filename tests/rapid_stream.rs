@@ -21,7 +21,7 @@ fn feed(rw: &mut StreamRewriter, chunk: &str, comp: &abscomp::compensate::Compen
 }
 
 #[test]
-fn a_target_statement_leaves_whole_at_its_semicolon() {
+fn a_statement_leaves_whole_at_its_semicolon() {
     let comp = table_ii();
     let mut rw = StreamRewriter::new(RewriteOptions::default());
     assert_eq!(
@@ -29,8 +29,9 @@ fn a_target_statement_leaves_whole_at_its_semicolon() {
         "MODULE M\n  PROC main()\n"
     );
     assert_eq!(rw.emitted_line(), 2);
-    // The indentation is pass-through; the statement from `MoveAbsJ` on is held.
-    assert_eq!(feed(&mut rw, "    MoveAbsJ [[10,20,", &comp), "    ");
+    // The statement is held from the start of its line to its `;`.
+    assert_eq!(feed(&mut rw, "    MoveAbsJ [[10,20,", &comp), "");
+    assert!(rw.held_bytes() > 0);
     assert_eq!(
         feed(
             &mut rw,
@@ -41,70 +42,83 @@ fn a_target_statement_leaves_whole_at_its_semicolon() {
     );
     assert_eq!(feed(&mut rw, "      v100, fine, tool0", &comp), "");
     assert_eq!(rw.statements(), 0);
+    // The `;` arrives, the rest of its line too: both leave.
     let out = feed(&mut rw, "; ! done\n  ENDPROC\n", &comp);
     assert_eq!(
         out,
-        "MoveAbsJ [[9.9644,19.9591,30.0232,-0.1645,39.9509,0.0836],\n      [9E9,9E9,9E9,9E9,9E9,9E9]],\n      v100, fine, tool0; ! done\n  ENDPROC\n"
+        "    MoveAbsJ [[9.9644,19.9591,30.0232,-0.1645,39.9509,0.0836],\n      [9E9,9E9,9E9,9E9,9E9,9E9]],\n      v100, fine, tool0; ! done\n  ENDPROC\n"
     );
     assert_eq!(rw.statements(), 1);
     assert_eq!(rw.emitted_line(), 6);
+    assert_eq!(rw.held_bytes(), 0);
 }
 
 #[test]
-fn pass_through_lines_leave_in_the_call_that_completes_them() {
+fn lines_leave_when_complete_and_statements_at_their_semicolon() {
     let comp = table_ii();
     let mut rw = StreamRewriter::new(RewriteOptions::default());
+    // Header lines leave once complete; the line in progress is held.
     assert_eq!(
-        feed(&mut rw, "%%%\n  VERSION:1\n", &comp),
+        feed(&mut rw, "%%%\n  VERSION:1\n  LANG", &comp),
         "%%%\n  VERSION:1\n"
     );
     assert_eq!(
-        feed(&mut rw, "    MoveJ p10, v100, z10, tool0;\n", &comp),
-        "    MoveJ p10, v100, z10, tool0;\n"
+        feed(&mut rw, "UAGE:ENGLISH\n%%%\nMODULE M\n", &comp),
+        "  LANGUAGE:ENGLISH\n%%%\nMODULE M\n"
     );
-    // A name being read at the end of a chunk may still become `MoveAbsJ`: held.
-    assert_eq!(feed(&mut rw, "    Move", &comp), "    ");
     assert_eq!(
-        feed(&mut rw, "L p20, v100, z10, tool0;", &comp),
-        "MoveL p20, v100, z10, tool0;"
+        feed(&mut rw, "    WaitTime 1;\n", &comp),
+        "    WaitTime 1;\n"
     );
-    // Comments and strings stream even without their line end.
-    assert_eq!(
-        feed(&mut rw, " ! MoveAbsJ [[1,2", &comp),
-        " ! MoveAbsJ [[1,2"
-    );
+    // A statement is held until its `;` and the end of that line, whatever its first word
+    // turns out to be.
+    assert_eq!(feed(&mut rw, "    Wait", &comp), "");
+    assert_eq!(feed(&mut rw, "Time 2;", &comp), "");
+    assert_eq!(feed(&mut rw, " ! MoveAbsJ [[1,2", &comp), "");
     assert_eq!(
         feed(&mut rw, "\n    TPWrite \"MoveAbsJ [[", &comp),
-        "\n    TPWrite \"MoveAbsJ [["
+        "    WaitTime 2; ! MoveAbsJ [[1,2\n"
     );
-    assert_eq!(rw.statements(), 2);
-    assert_eq!(rw.emitted_line(), 5);
+    assert_eq!(
+        feed(&mut rw, "\";\n", &comp),
+        "    TPWrite \"MoveAbsJ [[\";\n"
+    );
+    assert_eq!(rw.statements(), 3);
+    assert_eq!(rw.emitted_line(), 8);
 }
 
 #[test]
-fn long_pass_through_lines_stream_with_bounded_buffering() {
+fn a_line_longer_than_the_limit_is_refused_with_bounded_buffering() {
     let comp = table_ii();
     let mut rw = StreamRewriter::new(RewriteOptions::default());
-    // A 4 MB line: a MoveL path with inline robtargets, then a 1 MB comment.
-    let mut input = String::from("    MoveL ");
-    while input.len() < 4 << 20 {
-        input.push_str(
-            "[[600.5,-12.25,300],[0.7071,0,0.7071,0],[0,0,-1,0],[9E9,9E9,9E9,9E9,9E9,9E9]],",
-        );
-    }
-    input.push_str("v100, z10, tool0; !");
-    input.push_str(&"x".repeat(1 << 20));
+    // A 4 MB line: a comment, which is never complete within the limit.
+    let mut input = String::from("MODULE M\n    ! ");
+    input.push_str(&"x".repeat(4 << 20));
     input.push('\n');
     let mut out = Vec::new();
     let mut events = Vec::new();
     let mut worst = 0;
+    let mut error = None;
     for chunk in input.as_bytes().chunks(4093) {
-        rw.feed(chunk, &comp, &mut out, &mut events).unwrap();
+        if let Err(e) = rw.feed(chunk, &comp, &mut out, &mut events) {
+            error = Some(e);
+            break;
+        }
         worst = worst.max(rw.held_bytes());
     }
-    rw.finish(&comp, &mut out, &mut events).unwrap();
-    assert!(out == input.as_bytes());
-    assert!(worst <= 256, "held {worst} bytes of pass-through text");
+    let e = error.expect("refused");
+    assert_eq!(
+        e.kind,
+        RewriteErrorKind::StatementTooLong {
+            limit_bytes: abscomp::rapid::DEFAULT_MAX_STATEMENT_BYTES
+        }
+    );
+    assert_eq!(e.line, 2);
+    assert_eq!(out, b"MODULE M\n");
+    assert!(
+        worst <= (abscomp::rapid::DEFAULT_MAX_STATEMENT_BYTES + 4093) as u64,
+        "held {worst} bytes"
+    );
     assert!(events.is_empty());
 }
 
@@ -126,7 +140,7 @@ fn a_held_statement_longer_than_the_limit_is_an_error() {
             RewriteErrorKind::StatementTooLong { limit_bytes: 1000 }
         );
         assert_eq!((e.line, e.column), (2, 3));
-        assert_eq!(run.output, b"MODULE M\n  ");
+        assert_eq!(run.output, b"MODULE M\n");
     }
     // The same statement under the limit passes.
     let big = RewriteOptions {

@@ -11,11 +11,20 @@ mod rapid_support;
 use abscomp::compensate::{Compensator, Settings};
 use abscomp::config::ParamFile;
 use abscomp::kinematics::RobotModel;
-use abscomp::rapid::{rewrite_all, scan_targets, RewriteOptions};
+use abscomp::rapid::{rewrite_all, scan_targets, Event, FindingKind, Policy, RewriteOptions};
 use rapid_support::{first_diff, run_chunked, skeleton};
 
 /// Agreement asked of the compensated numbers, degrees.
 const TOLERANCE_DEG: f64 = 1.5e-4;
+
+/// The stress program holds compact `IF`s and `MoveJ`s, which the daemon does not forward
+/// under `reject` (PROTOCOL.md §3.2): it is rewritten under `warn`.
+fn warn() -> RewriteOptions {
+    RewriteOptions {
+        policy: Policy::Warn,
+        ..RewriteOptions::default()
+    }
+}
 
 fn load() -> Option<(Vec<u8>, Vec<u8>, Compensator)> {
     let dir = common::shared_dir("rapid_stress")?.join("reference");
@@ -46,7 +55,7 @@ fn stress_program_matches_the_independent_rewrite_outside_the_numbers() {
     let Some((input, expected, comp)) = load() else {
         return;
     };
-    let out = rewrite_all(&input, &comp, RewriteOptions::default()).expect("rewrite");
+    let out = rewrite_all(&input, &comp, warn()).expect("rewrite");
     let original = scan_targets(&input).expect("scan input");
     let mine = scan_targets(&out.output).expect("scan mine");
     let theirs = scan_targets(&expected).expect("scan expected");
@@ -58,7 +67,28 @@ fn stress_program_matches_the_independent_rewrite_outside_the_numbers() {
     assert_eq!(mine.targets.len(), theirs.targets.len());
     assert_eq!(mine.targets.len(), original.targets.len());
     assert_eq!(out.rewritten as usize, mine.targets.len());
-    assert_eq!(out.findings, 0);
+    // The findings are the compact IFs and the MoveJs, each on its own line; under
+    // `reject` the first of them stops the rewrite.
+    let kinds: Vec<FindingKind> = out
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Finding(f) => Some(f.kind),
+            Event::Rewritten(_) => None,
+        })
+        .collect();
+    assert!(kinds.len() >= 10, "{kinds:?}");
+    assert!(kinds.iter().all(|k| matches!(
+        k,
+        FindingKind::ControlFlow | FindingKind::UncompensatedMotion
+    )));
+    let first_if = input
+        .split(|&b| b == b'\n')
+        .position(|l| String::from_utf8_lossy(l).trim_start().starts_with("IF "))
+        .expect("an IF")
+        + 1;
+    let err = rewrite_all(&input, &comp, RewriteOptions::default()).unwrap_err();
+    assert_eq!(err.line as usize, first_if, "{err}");
     // Every byte outside the compensated numbers is the same.
     let a = skeleton(&out.output, &mine);
     let b = skeleton(&expected, &theirs);
@@ -79,7 +109,7 @@ fn stress_program_numbers_agree_with_the_independent_rewrite_within_rounding() {
     let Some((input, expected, comp)) = load() else {
         return;
     };
-    let out = rewrite_all(&input, &comp, RewriteOptions::default()).expect("rewrite");
+    let out = rewrite_all(&input, &comp, warn()).expect("rewrite");
     let original = scan_targets(&input).expect("scan input");
     let mine = scan_targets(&out.output).expect("scan mine");
     let theirs = scan_targets(&expected).expect("scan expected");
@@ -155,7 +185,7 @@ fn stress_program_gives_the_same_bytes_in_small_random_chunks() {
     let Some((input, _, comp)) = load() else {
         return;
     };
-    let whole = rewrite_all(&input, &comp, RewriteOptions::default()).expect("rewrite");
+    let whole = rewrite_all(&input, &comp, warn()).expect("rewrite");
     let mut rng = abscomp::sim::Rng::new(7);
     for _ in 0..3 {
         let mut cuts = Vec::new();
@@ -164,7 +194,7 @@ fn stress_program_gives_the_same_bytes_in_small_random_chunks() {
             at += 1 + rng.below(97);
             cuts.push(at.min(input.len()));
         }
-        let run = run_chunked(&input, &cuts, &comp, RewriteOptions::default());
+        let run = run_chunked(&input, &cuts, &comp, warn());
         assert!(run.error.is_none(), "{:?}", run.error);
         assert!(
             run.output == whole.output,

@@ -44,6 +44,7 @@ MODULE AbsCompServer
   CONST num M_COMMENT := 2;
   CONST num M_HEADER := 3;
   CONST num M_SKIP := 4;
+  CONST num M_FRAME := 5;
   ! Token codes besides characters.
   CONST num T_ASSIGN := 256;
   CONST num T_STRING := 257;
@@ -96,6 +97,17 @@ MODULE AbsCompServer
   VAR bool abs_word_first;
   VAR bool abs_colon;
   VAR bool abs_quote;
+  ! Bytes of the UTF-8 byte order mark matched at the stream's start (-1: done).
+  VAR num abs_bom;
+  ! A statement or a framing line has been read: no '%%%' header may open.
+  VAR bool abs_seen;
+  ! Parenthesis depth on a framing line.
+  VAR num abs_depth;
+  ! The line being read is a framing line (checked at its end).
+  VAR bool abs_frame_line;
+  ! The statement began on this line with control flow (IF, ELSE, ENDFOR...): if the
+  ! line ends without ';', it is a control line of its own (PROTOCOL.md section 3.1).
+  VAR bool abs_ctl_line;
 
   !--- Statement --------------------------------------------------------------------
   VAR num abs_st;
@@ -184,6 +196,11 @@ MODULE AbsCompServer
     abs_in_word := FALSE;
     abs_colon := FALSE;
     abs_quote := FALSE;
+    abs_bom := 0;
+    abs_seen := FALSE;
+    abs_ctl_line := FALSE;
+    abs_depth := 0;
+    abs_frame_line := FALSE;
     abs_reset_statement;
   ENDPROC
 
@@ -240,12 +257,24 @@ MODULE AbsCompServer
 
   ! One byte of the stream.
   PROC abs_char(num c)
+    IF abs_bom >= 0 THEN
+      ! A UTF-8 byte order mark (EF BB BF) at the start of the stream is skipped.
+      IF (abs_bom = 0 AND c = 239) OR (abs_bom = 1 AND c = 187) OR (abs_bom = 2 AND c = 191) THEN
+        abs_bom := abs_bom + 1;
+        IF abs_bom = 3 abs_bom := -1;
+        RETURN;
+      ENDIF
+      abs_bom := -1;
+    ENDIF
     IF c = 10 THEN
       abs_end_line;
       RETURN;
     ENDIF
     TEST abs_mode
     CASE M_COMMENT, M_SKIP:
+      RETURN;
+    CASE M_FRAME:
+      abs_frame_char c;
       RETURN;
     CASE M_HEADER:
       IF abs_line_blank AND c = 37 THEN
@@ -287,11 +316,17 @@ MODULE AbsCompServer
         RETURN;
       ENDIF
       abs_end_word;
+      IF abs_mode = M_FRAME THEN
+        abs_frame_char c;
+        RETURN;
+      ENDIF
       IF abs_halted OR abs_mode <> M_CODE RETURN;
     ENDIF
     IF c = 32 OR c = 9 OR c = 13 RETURN;
-    IF abs_line_blank AND abs_ntok = 0 AND c = 37 THEN
-      ! '%%%' header: skipped up to the next line starting with '%'.
+    IF abs_line_blank AND abs_ntok = 0 AND c = 37 AND NOT abs_seen THEN
+      ! '%%%' header, before any statement or framing line: skipped up to the next
+      ! line starting with '%'. Later, '%' starts a statement (a late-binding call),
+      ! which is unsupported.
       abs_mode := M_HEADER;
       abs_line_blank := FALSE;
       RETURN;
@@ -339,6 +374,22 @@ MODULE AbsCompServer
     RETURN c = 95;
   ENDFUNC
 
+  ! One byte of a framing line: only names, blanks and ( ) , \ | { } * before a
+  ! comment, parentheses balanced and not nested (PROTOCOL.md section 3).
+  PROC abs_frame_char(num c)
+    IF c = 33 THEN
+      abs_mode := M_COMMENT;
+    ELSEIF c = 40 THEN
+      abs_depth := abs_depth + 1;
+      IF abs_depth > 1 abs_fail "malformed", "nested ( on a framing line";
+    ELSEIF c = 41 THEN
+      abs_depth := abs_depth - 1;
+      IF abs_depth < 0 abs_fail "malformed", ") without ( on a framing line";
+    ELSEIF NOT ((c >= 65 AND c <= 90) OR (c >= 97 AND c <= 122) OR (c >= 48 AND c <= 57) OR c = 95 OR c = 32 OR c = 9 OR c = 13 OR c = 44 OR c = 92 OR c = 124 OR c = 123 OR c = 125 OR c = 42) THEN
+      abs_fail "malformed", "only names and ( ) , | { } * on a framing line";
+    ENDIF
+  ENDPROC
+
   ! The end of a line: tokens end, comments and skipped lines end, lines count.
   PROC abs_end_line()
     IF abs_in_word abs_end_word;
@@ -346,6 +397,16 @@ MODULE AbsCompServer
       abs_colon := FALSE;
       abs_token_punct 58;
     ENDIF
+    IF abs_mode = M_STRING AND NOT abs_quote THEN
+      abs_fail "malformed", "a string that does not end on its line";
+    ENDIF
+    IF abs_frame_line AND abs_depth <> 0 THEN
+      abs_fail "malformed", "unbalanced ( ) on a framing line";
+    ENDIF
+    abs_frame_line := FALSE;
+    abs_depth := 0;
+    IF abs_ctl_line AND abs_st = S_UNSUPPORTED abs_statement_end;
+    abs_ctl_line := FALSE;
     abs_quote := FALSE;
     IF abs_mode <> M_HEADER abs_mode := M_CODE;
     abs_line := abs_line + 1;
@@ -356,6 +417,10 @@ MODULE AbsCompServer
     abs_in_word := FALSE;
     abs_token_word abs_word;
   ENDPROC
+
+  FUNC bool abs_is_control(string w)
+    RETURN w = "IF" OR w = "ELSEIF" OR w = "ELSE" OR w = "ENDIF" OR w = "WHILE" OR w = "ENDWHILE" OR w = "FOR" OR w = "ENDFOR" OR w = "TEST" OR w = "CASE" OR w = "DEFAULT" OR w = "ENDTEST";
+  ENDFUNC
 
   FUNC bool abs_is_framing(string w)
     RETURN w = "MODULE" OR w = "ENDMODULE" OR w = "PROC" OR w = "ENDPROC" OR w = "FUNC" OR w = "ENDFUNC" OR w = "TRAP" OR w = "ENDTRAP";
@@ -369,12 +434,16 @@ MODULE AbsCompServer
     ! Framing lines (MODULE, PROC, ENDPROC, ...) are skipped to their end.
     IF (abs_ntok = 0 AND abs_word_first) OR (abs_ntok = 1 AND abs_local_first) THEN
       IF abs_is_framing(w) THEN
-        abs_mode := M_SKIP;
+        abs_mode := M_FRAME;
+        abs_frame_line := TRUE;
+        abs_depth := 0;
+        abs_seen := TRUE;
         abs_reset_statement;
         RETURN;
       ENDIF
     ENDIF
     abs_ntok := abs_ntok + 1;
+    abs_seen := TRUE;
     TEST abs_st
     CASE S_START:
       IF w = "LOCAL" OR w = "TASK" THEN
@@ -387,6 +456,7 @@ MODULE AbsCompServer
       ELSE
         abs_st := S_UNSUPPORTED;
         abs_first := word;
+        abs_ctl_line := abs_ntok = 1 AND abs_word_first AND abs_is_control(w);
       ENDIF
     CASE S_DECL:
       IF w = "JOINTTARGET" THEN
@@ -437,6 +507,7 @@ MODULE AbsCompServer
   ! Punctuation (a character code), ':=' (T_ASSIGN) or a string (T_STRING).
   PROC abs_token_punct(num t)
     abs_ntok := abs_ntok + 1;
+    abs_seen := TRUE;
     TEST abs_st
     CASE S_START:
       abs_st := S_UNSUPPORTED;

@@ -6,9 +6,9 @@ MODULE Arrays
   CONST jointtarget jGrid{2,2} := [[[[-30.0282,9.9412,10.0391,-0.1120,59.9452,0.0351],[9E9,9E9,9E9,9E9,9E9,9E9]],[[-25.0273,9.9429,10.0382,-0.1127,59.9453,0.0363],[9E9,9E9,9E9,9E9,9E9,9E9]]],[[[-30.0265,14.9405,5.0430,-0.1135,59.9420,0.0361],[9E9,9E9,9E9,9E9,9E9,9E9]],[[-25.0256,14.9421,5.0421,-0.1142,59.9422,0.0372],[9E9,9E9,9E9,9E9,9E9,9E9]]]];
   VAR num nIdx := 1;
   PROC main()
-    FOR i FROM 1 TO 3 DO
-      MoveAbsJ jPath{i}, v500, z10, tool0;
-    ENDFOR
+    MoveAbsJ jPath{1}, v500, z10, tool0;
+    MoveAbsJ jPath{nIdx + 1}, v500, z10, tool0;
+    MoveAbsJ jPath{3}, v500, z10, tool0;
     MoveAbsJ jGrid{2,1}, v500, fine, tool0;
   ENDPROC
 ENDMODULE

@@ -6,9 +6,9 @@ MODULE Arrays
   CONST jointtarget jGrid{2,2} := [[[[-30,10,10,0,60,0],[9E9,9E9,9E9,9E9,9E9,9E9]],[[-25,10,10,0,60,0],[9E9,9E9,9E9,9E9,9E9,9E9]]],[[[-30,15,5,0,60,0],[9E9,9E9,9E9,9E9,9E9,9E9]],[[-25,15,5,0,60,0],[9E9,9E9,9E9,9E9,9E9,9E9]]]];
   VAR num nIdx := 1;
   PROC main()
-    FOR i FROM 1 TO 3 DO
-      MoveAbsJ jPath{i}, v500, z10, tool0;
-    ENDFOR
+    MoveAbsJ jPath{1}, v500, z10, tool0;
+    MoveAbsJ jPath{nIdx + 1}, v500, z10, tool0;
+    MoveAbsJ jPath{3}, v500, z10, tool0;
     MoveAbsJ jGrid{2,1}, v500, fine, tool0;
   ENDPROC
 ENDMODULE

@@ -6,8 +6,11 @@ MODULE MultiLine
               [ 9E9, 9E9, 9E9, 9E9, 9E9, 9E9 ]],
              v300,
              z20, tool0;
-    ! a compact IF puts its MoveAbsJ on the next line
-    IF bDoApproach
-      MoveAbsJ [[-15.0172,39.9347,-19.9245,9.8339,34.9146,-44.9246],[9E9,9E9,9E9,9E9,9E9,9E9]], v300, fine, tool0;
+    ! a wait, then a move whose arguments each take a line
+    WaitTime 0.5;
+    MoveAbsJ [[-15.0172,39.9347,-19.9245,9.8339,34.9146,-44.9246],[9E9,9E9,9E9,9E9,9E9,9E9]],
+      v300,
+      fine,
+      tool0;
   ENDPROC
 ENDMODULE

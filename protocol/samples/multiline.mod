@@ -6,8 +6,11 @@ MODULE MultiLine
               [ 9E9, 9E9, 9E9, 9E9, 9E9, 9E9 ]],
              v300,
              z20, tool0;
-    ! a compact IF puts its MoveAbsJ on the next line
-    IF bDoApproach
-      MoveAbsJ [[-15,40,-20,10,35,-45],[9E9,9E9,9E9,9E9,9E9,9E9]], v300, fine, tool0;
+    ! a wait, then a move whose arguments each take a line
+    WaitTime 0.5;
+    MoveAbsJ [[-15,40,-20,10,35,-45],[9E9,9E9,9E9,9E9,9E9,9E9]],
+      v300,
+      fine,
+      tool0;
   ENDPROC
 ENDMODULE

@@ -859,9 +859,9 @@ ENDMODULE";
     #[tokio::test]
     async fn a_refusal_stops_forwarding_and_comes_last() {
         let text =
-            b"a;\nb;\nMoveAbsJ [[0,111,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1, fine, t;\nc;\n";
+            b"TPErase;\nTPErase;\nMoveAbsJ [[0,111,0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v1, fine, t;\nTPErase;\n";
         let (report, got, replies, audit) = session(harness(None), text, None).await;
-        assert_eq!(got, b"a;\nb;\n".to_vec());
+        assert_eq!(got, b"TPErase;\nTPErase;\n".to_vec());
         let (acks, last) = replies.rsplit_once("ABSCOMP ERR ").unwrap();
         assert_eq!(acks, "ACK 1\nACK 2\nDONE 2\n");
         assert!(
@@ -875,9 +875,9 @@ ENDMODULE";
 
     #[tokio::test]
     async fn a_half_close_inside_a_target_statement_forwards_nothing_of_it() {
-        let text = b"a;\nMoveAbsJ [[1,\n 2";
+        let text = b"TPErase;\nMoveAbsJ [[1,\n 2";
         let (report, got, replies, audit) = session(harness(None), text, None).await;
-        assert_eq!(got, b"a;\n".to_vec());
+        assert_eq!(got, b"TPErase;\n".to_vec());
         assert!(
             replies.starts_with("ACK 1\nDONE 1\nABSCOMP ERR 2 refused: "),
             "{replies}"
@@ -888,9 +888,9 @@ ENDMODULE";
 
     #[tokio::test]
     async fn an_over_long_line_is_not_forwarded() {
-        let long = [&b"a;\n"[..], &[b'x'; 300][..], b";\nb;\n"].concat();
+        let long = [&b"TPErase;\n"[..], &[b'x'; 300][..], b";\nTPErase;\n"].concat();
         let (report, got, replies, _) = session(harness(None), &long, None).await;
-        assert_eq!(got, b"a;\n".to_vec());
+        assert_eq!(got, b"TPErase;\n".to_vec());
         assert!(
             replies.ends_with(
                 "ABSCOMP ERR 2 too-long: line longer than 256 bytes; \
@@ -903,10 +903,10 @@ ENDMODULE";
 
     #[tokio::test]
     async fn a_lost_controller_is_reported_with_the_last_line_forwarded() {
-        let text = b"a;\nb;\nc;\nd;\ne;\nf;\n";
-        // The controller reads 6 bytes ("a;\nb;\n") and then drops the connection.
-        let (report, got, replies, _) = session(harness(None), text, Some(6)).await;
-        assert!(got.starts_with(b"a;\nb;\n"));
+        let text = b"TPErase;\nTPErase;\nTPErase;\nTPErase;\nTPErase;\nTPErase;\n";
+        // The controller reads 18 bytes ("TPErase;\nTPErase;\n") and then drops the connection.
+        let (report, got, replies, _) = session(harness(None), text, Some(18)).await;
+        assert!(got.starts_with(b"TPErase;\nTPErase;\n"));
         let last = replies.lines().last().unwrap();
         let End::ControllerLost { after_line, .. } = report.end else {
             panic!("{:?}", report.end)
@@ -926,9 +926,9 @@ ENDMODULE";
             return;
         }
         let text =
-            b"a;\nMoveAbsJ [[0,10,\n20,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v, fine, t;\nb;\n";
+            b"TPErase;\nMoveAbsJ [[0,10,\n20,0,30,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v, fine, t;\nTPErase;\n";
         let (report, got, replies, _) = session(harness(Some("/dev/full")), text, None).await;
-        assert_eq!(got, b"a;\n".to_vec());
+        assert_eq!(got, b"TPErase;\n".to_vec());
         assert!(
             matches!(report.end, End::Audit { line: 2, .. }),
             "{:?}",
@@ -943,10 +943,16 @@ ENDMODULE";
         let (mut snd_a, snd_b) = duplex(64);
         let (ctl_a, mut ctl_b) = duplex(64);
         let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
-        let big = b"a;\n".repeat(10_000);
+        let big = b"TPErase;\n".repeat(4_000);
         // Nothing reads the controller's end: with 64-byte buffers the sender must block
         // long before 30 kB are taken (unblocked, the write would take microseconds).
-        let blocked = timeout(Duration::from_millis(200), snd_a.write_all(&big)).await;
+        let mut sent = 0;
+        let blocked = timeout(Duration::from_millis(200), async {
+            while sent < big.len() {
+                sent += snd_a.write(&big[sent..]).await.unwrap();
+            }
+        })
+        .await;
         assert!(blocked.is_err(), "the sender was never slowed down");
         // Start reading: everything arrives, in order.
         let reader = tokio::spawn(async move {
@@ -955,11 +961,10 @@ ENDMODULE";
             ctl_b.write_all(b"DONE 0\n").await.unwrap();
             got
         });
-        snd_a.write_all(&big).await.unwrap();
+        snd_a.write_all(&big[sent..]).await.unwrap();
         snd_a.shutdown().await.unwrap();
         let got = reader.await.unwrap();
-        assert!(got.len() >= big.len() && got.len() <= 2 * big.len());
-        assert!(got.chunks(3).all(|c| c == b"a;\n"));
+        assert_eq!(got, big);
         let report = session.await.unwrap();
         assert_eq!(report.end, End::Completed);
         drop(h.shutdown);
@@ -973,7 +978,10 @@ ENDMODULE";
         let (ctl_a, ctl_b) = duplex(64);
         let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
         let ctl = tokio::spawn(controller(ctl_b, None));
-        snd_a.write_all(b"a;\nb;\nMoveAbsJ [[1,\n").await.unwrap();
+        snd_a
+            .write_all(b"TPErase;\nTPErase;\nMoveAbsJ [[1,\n")
+            .await
+            .unwrap();
         // Wait until the controller acknowledged both whole statements.
         let mut seen = Vec::new();
         while !String::from_utf8_lossy(&seen).contains("ACK 2\n") {
@@ -992,7 +1000,7 @@ ENDMODULE";
             "ACK 1\nACK 2\nDONE 2\nABSCOMP ERR 2 shutdown: the daemon is stopping; \
              forwarded through line 2\n"
         );
-        assert_eq!(ctl.await.unwrap(), b"a;\nb;\n".to_vec());
+        assert_eq!(ctl.await.unwrap(), b"TPErase;\nTPErase;\n".to_vec());
         assert_eq!(session.await.unwrap().end, End::Shutdown { after_line: 2 });
     }
 }

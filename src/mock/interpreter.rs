@@ -2,8 +2,14 @@
 //! does it (`protocol/PROTOCOL.md`, "What the controller executes"), so that the mock
 //! behaves like the real module:
 //!
-//! - the `%%%` header (from a line starting with `%` to the next one) and the framing
-//!   lines (`MODULE`, `PROC`, `ENDPROC`, `ENDMODULE`, …) are skipped;
+//! - a UTF-8 byte order mark at the start of the stream is skipped;
+//! - the `%%%` header (from a line starting with `%`, before any statement or framing
+//!   line, to the next line starting with `%`) is skipped; a `%` line after that starts a
+//!   statement (a late-binding call), which is unsupported;
+//! - the framing lines (`MODULE`, `PROC`, `ENDPROC`, `ENDMODULE`, …) are skipped when no
+//!   statement is open; one holding anything but names, blanks and `( ) , \ | { } *`
+//!   before a comment, or unbalanced parentheses, is malformed;
+//! - a string that does not end on its line is malformed;
 //! - a `jointtarget` declaration with a literal value is kept in a table; other
 //!   declarations are skipped;
 //! - `MoveAbsJ` with an inline target, or a name from the table, is executed;
@@ -139,6 +145,8 @@ pub struct Interpreter {
     tokens: Vec<Token>,
     /// Inside the `%%%` … `%%%` header.
     in_header: bool,
+    /// A statement or a framing line has been seen: no header may open any more.
+    seen_content: bool,
     /// An error happened: nothing more is executed.
     halted: bool,
     /// Moves executed.
@@ -155,6 +163,7 @@ impl Interpreter {
             line: 0,
             tokens: Vec::new(),
             in_header: false,
+            seen_content: false,
             halted: false,
             moves: 0,
         }
@@ -220,21 +229,30 @@ impl Interpreter {
         if self.halted {
             return;
         }
-        let text = raw.strip_suffix(b"\r").unwrap_or(raw);
+        let mut text = raw.strip_suffix(b"\r").unwrap_or(raw);
+        if self.line == 1 {
+            text = text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text);
+        }
         let trimmed = text.trim_ascii();
         if self.in_header {
             self.in_header = !trimmed.starts_with(b"%");
             return;
         }
         if self.tokens.is_empty() {
-            if trimmed.starts_with(b"%") {
+            if trimmed.starts_with(b"%") && !self.seen_content {
                 self.in_header = true;
                 return;
             }
             if is_framing_line(trimmed) {
+                self.seen_content = true;
+                if let Err(detail) = check_framing_line(trimmed) {
+                    self.fail(self.line, (ErrCode::Malformed, detail), actions);
+                }
                 return;
             }
         }
+        let began_empty = self.tokens.is_empty();
+        let mut ended = false;
         let mut i = 0;
         while i < text.len() {
             let c = text[i];
@@ -242,20 +260,34 @@ impl Interpreter {
                 b'!' => break,
                 b'"' => {
                     i += 1;
+                    let mut closed = false;
                     while i < text.len() {
                         if text[i] == b'"' {
                             if text.get(i + 1) == Some(&b'"') {
                                 i += 1;
                             } else {
+                                closed = true;
                                 break;
                             }
                         }
                         i += 1;
                     }
+                    if !closed {
+                        self.fail(
+                            self.line,
+                            (
+                                ErrCode::Malformed,
+                                "a string that does not end on its line".into(),
+                            ),
+                            actions,
+                        );
+                        return;
+                    }
                     self.tokens.push(Token::Str);
                     i += 1;
                 }
                 b';' => {
+                    ended = true;
                     let tokens = std::mem::take(&mut self.tokens);
                     self.statement(&tokens, actions);
                     if self.halted {
@@ -298,6 +330,9 @@ impl Interpreter {
                     i += 1;
                 }
             }
+            if !self.tokens.is_empty() {
+                self.seen_content = true;
+            }
             if self.tokens.len() > MAX_TOKENS {
                 self.fail(
                     self.line,
@@ -308,6 +343,16 @@ impl Interpreter {
                     actions,
                 );
                 return;
+            }
+        }
+        // A line that starts with control flow and holds no `;` (`IF b THEN`, `ENDIF`) is
+        // a unit of its own: unsupported, like the statement it would begin.
+        if began_empty && !ended {
+            if let Some(Token::Word(w)) = self.tokens.first() {
+                if is_control_head(w) {
+                    let detail = w.clone();
+                    self.fail(self.line, (ErrCode::Unsupported, detail), actions);
+                }
             }
         }
     }
@@ -495,6 +540,52 @@ fn eq(word: &str, keyword: &str) -> bool {
     word.eq_ignore_ascii_case(keyword)
 }
 
+/// A framing line may hold only names, blanks and `( ) , \ | { } *` before a comment, with
+/// its parentheses balanced and not nested (the RAPID module's check: the daemon forwards
+/// only framing lines of the exact shape of PROTOCOL.md §3, which all pass it).
+fn check_framing_line(trimmed: &[u8]) -> Result<(), String> {
+    let mut depth = 0i32;
+    for &c in trimmed {
+        match c {
+            b'!' => break,
+            b'(' => {
+                depth += 1;
+                if depth > 1 {
+                    return Err("nested parentheses on a framing line".into());
+                }
+            }
+            b')' => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err("`)` without `(` on a framing line".into());
+                }
+            }
+            c if c.is_ascii_alphanumeric() || matches!(c, b'_' | b' ' | b'\t') => {}
+            b',' | b'\\' | b'|' | b'{' | b'}' | b'*' => {}
+            other => {
+                return Err(format!(
+                    "`{}` on a framing line",
+                    String::from_utf8_lossy(&[other])
+                ))
+            }
+        }
+    }
+    if depth != 0 {
+        return Err("unbalanced parentheses on a framing line".into());
+    }
+    Ok(())
+}
+
+/// Words that open, continue or close a compound statement (`IF`, `ELSE`, `ENDFOR`…).
+fn is_control_head(w: &str) -> bool {
+    [
+        "IF", "ELSEIF", "ELSE", "ENDIF", "WHILE", "ENDWHILE", "FOR", "ENDFOR", "TEST", "CASE",
+        "DEFAULT", "ENDTEST",
+    ]
+    .iter()
+    .any(|k| eq(w, k))
+}
+
 /// A line that only frames the program: module and routine headers and ends.
 fn is_framing_line(trimmed: &[u8]) -> bool {
     let text = String::from_utf8_lossy(trimmed);
@@ -597,7 +688,8 @@ MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n");
         assert_eq!(a.len(), 2);
         assert!(matches!(
             &a[1],
-            Action::Error { line: 3, code: ErrCode::Unsupported, detail } if detail == "IF"
+            // `IF b` holds no `;`: a control line of its own (PROTOCOL.md §3.1).
+            Action::Error { line: 2, code: ErrCode::Unsupported, detail } if detail == "IF"
         ));
     }
 

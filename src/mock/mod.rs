@@ -10,7 +10,10 @@
 //! - [`interpreter`]: what the controller side executes: declarations and `MoveAbsJ`, in
 //!   stream order; anything else halts it.
 //! - [`ledger`]: the CSV record, one flushed row per move.
+//! - [`differential`]: the daemon's reader against the interpreter, in memory: every move
+//!   executed was compensated (the fuzz target and the proptest of the fail-closed rules).
 
+pub mod differential;
 pub mod interpreter;
 pub mod ledger;
 pub mod server;

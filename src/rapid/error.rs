@@ -36,8 +36,8 @@ pub enum RewriteErrorKind {
     /// A target or declaration that is not a literal `[[rax×6],[eax×6]]` where one must be.
     #[error("malformed target: {0}")]
     Malformed(String),
-    /// The input ended inside a statement that holds a target (no `;`).
-    #[error("input ends inside a statement that holds a target: no `;`")]
+    /// The input ended inside a statement (no `;`), or inside the `%%%` header.
+    #[error("input ends inside a statement: no `;`")]
     Unterminated,
     /// The options are out of range.
     #[error("invalid rewrite options: {0}")]

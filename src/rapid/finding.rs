@@ -51,11 +51,20 @@ pub enum FindingKind {
     /// A `PERS`: the controller keeps its value, so a rewritten initial value is used only
     /// if the persistent does not already exist in the task.
     Pers,
+    /// A motion instruction whose target is not compensated (`MoveL`, `MoveJ`, `MoveC`,
+    /// `SearchL`, `TriggL`, `ArcL`, …).
+    UncompensatedMotion,
+    /// A statement the daemon does not recognise as safe to forward: a routine call, a
+    /// late-binding call, an unknown instruction.
+    Unrecognized,
+    /// Control flow (`IF`, `WHILE`, `FOR`, `TEST` and their ends): the streaming controller
+    /// side runs none, so a move under it would not run as the program says.
+    ControlFlow,
 }
 
 impl FindingKind {
     /// A short machine-readable code: `array_element`, `runtime_record`,
-    /// `function_result`, `undeclared_name`, `pers`.
+    /// `function_result`, `undeclared_name`, `pers`, `uncompensated_motion`, `unrecognized`, `control_flow`.
     pub fn code(&self) -> &'static str {
         match self {
             FindingKind::ArrayElement => "array_element",
@@ -63,6 +72,9 @@ impl FindingKind {
             FindingKind::FunctionResult => "function_result",
             FindingKind::UndeclaredName => "undeclared_name",
             FindingKind::Pers => "pers",
+            FindingKind::UncompensatedMotion => "uncompensated_motion",
+            FindingKind::Unrecognized => "unrecognized",
+            FindingKind::ControlFlow => "control_flow",
         }
     }
 }
@@ -75,6 +87,9 @@ impl fmt::Display for FindingKind {
             FindingKind::FunctionResult => "function result",
             FindingKind::UndeclaredName => "undeclared name",
             FindingKind::Pers => "PERS",
+            FindingKind::UncompensatedMotion => "uncompensated motion",
+            FindingKind::Unrecognized => "unrecognized statement",
+            FindingKind::ControlFlow => "control flow",
         })
     }
 }

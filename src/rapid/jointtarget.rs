@@ -194,11 +194,13 @@ fn parse_signed(cur: &mut Cursor<'_>, what: &dyn Fn() -> String) -> Result<NumLi
     };
     cur.bump();
     let text = cur.text_of(&tok);
-    let value = parse_number(text).ok_or_else(|| ParseFail {
-        line: tok.line,
-        col: tok.col,
-        message: format!("`{}` is not a number", String::from_utf8_lossy(text)),
-    })?;
+    let value = parse_number(text)
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| ParseFail {
+            line: tok.line,
+            col: tok.col,
+            message: format!("`{}` is not a finite number", String::from_utf8_lossy(text)),
+        })?;
     Ok(NumLit {
         start: first.start,
         end: tok.end,

@@ -118,19 +118,17 @@ impl Default for Lexer {
 }
 
 impl Lexer {
-    /// Absolute offset of the next byte to read.
-    pub fn pos(&self) -> u64 {
-        self.pos
-    }
-
-    /// 1-based line of the next byte.
-    pub fn line(&self) -> u64 {
-        self.line
-    }
-
-    /// 1-based column of the next byte.
-    pub fn col(&self) -> u64 {
-        self.col
+    /// A lexer that starts reading at absolute offset `pos`, on `line` and `col` (1-based).
+    pub fn at(pos: u64, line: u64, col: u64) -> Lexer {
+        Lexer {
+            pos,
+            line,
+            col,
+            tok_start: pos,
+            tok_line: line,
+            tok_col: col,
+            ..Lexer::default()
+        }
     }
 
     /// Moves past `bytes`, which follow the last token and are all ASCII (a run of blanks,
@@ -152,15 +150,6 @@ impl Lexer {
                 self.col = (len - last) as u64;
             }
             None => self.col += len as u64,
-        }
-    }
-
-    /// Start of a token in progress whose bytes must not be emitted yet (a name, number or
-    /// operator that may still matter); `None` in white space, comments and strings.
-    pub fn pending_start(&self) -> Option<u64> {
-        match self.state {
-            State::Ident | State::Num(_) | State::LeadDot | State::Colon => Some(self.tok_start),
-            State::Space | State::Comment | State::Str | State::StrQuote => None,
         }
     }
 
@@ -411,17 +400,6 @@ pub(crate) fn is_blank(b: u8) -> bool {
 /// `None` if it may continue past the end of `bytes`.
 fn complete_number(bytes: &[u8]) -> Option<(usize, bool)> {
     number_from(bytes, 0, NumPart::Int)
-}
-
-/// The length and completeness of the number literal at the start of `bytes`, which starts
-/// with a digit or with `.` and a digit (`.5`), by the lexer's grammar; `None` if it does not
-/// start a number or may continue past the end of `bytes`.
-pub(crate) fn number_at(bytes: &[u8]) -> Option<(usize, bool)> {
-    match bytes {
-        [b'0'..=b'9', ..] => number_from(bytes, 0, NumPart::Int),
-        [b'.', b'0'..=b'9', ..] => number_from(bytes, 1, NumPart::Dot),
-        _ => None,
-    }
 }
 
 /// [`complete_number`] from byte `from` in state `part`.

@@ -1,21 +1,39 @@
-//! RAPID rewriting: a streaming scanner that finds every `MoveAbsJ` joint target and every
-//! `jointtarget` declaration, and rewrites only the six `rax` numbers of each with their
-//! compensated values. Every other byte passes through unchanged.
+//! RAPID rewriting: a streaming reader that reads a program by the one definition of lines,
+//! framing lines, the `%%%` header and statements (`protocol/PROTOCOL.md` §3), classifies
+//! every statement positively, and rewrites only the six `rax` numbers of every `MoveAbsJ`
+//! target and `jointtarget` declaration with their compensated values. Every other byte of
+//! what it forwards passes through unchanged; what it does not recognise it does not forward.
 //!
 //! # Layout
 //!
 //! - `lexer`: the resumable byte lexer (comments `!`, strings with `""`, numbers,
-//!   names); it can stop at any byte, even inside a token or a UTF-8 sequence.
+//!   names), run over one complete line at a time.
+//! - `framing`: framing lines (`MODULE`, `PROC`, `ENDPROC`, …) in their exact shape.
+//! - `classify`: the one classifier of statements, and the instructions that may pass.
+//! - `args`: the argument grammar (expressions, optional arguments, calls) a statement
+//!   must read completely by.
 //! - `jointtarget`: reading `[[rax×6],[eax×6]]` literals (and arrays of them) from
 //!   tokens, with the exact span of every number.
-//! - `keyword`: the few keywords the rewriter acts on, case-insensitive.
 //! - `names`: the declared `jointtarget` names by scope, and what the stream did to them.
-//! - `statement`: reading a held `MoveAbsJ` or declaration once its `;` has arrived.
+//! - `statement`: checking and planning a complete statement: a `MoveAbsJ`, a
+//!   declaration, an instruction, an assignment, or a finding.
 //! - [`format`](mod@format): printing the new numbers (fixed decimals, at most 7 significant digits).
-//! - [`finding`]: targets text cannot reach, and the [`Policy`] (`reject` | `warn`).
+//! - [`finding`]: statements and targets that are not forwarded under [`Policy::Reject`].
 //! - [`error`]: [`RewriteError`], a kind plus line and column.
-//! - [`rewriter`]: [`StreamRewriter`], the streaming state machine and its emission.
+//! - [`rewriter`]: [`StreamRewriter`], the line-by-line state machine and its emission.
 //! - [`scan`]: [`rewrite_all`] and [`scan_targets`], whole-buffer entries on top of it.
+//!
+//! # What is forwarded: positive classification
+//!
+//! Each complete statement is classified once (`classify`) and then read completely by the
+//! grammar of its class; only these pass (PROTOCOL.md §3.2): declarations, a `MoveAbsJ`
+//! whose argument list is exactly a target, a speed, a zone and a tool with the known
+//! optional arguments, the instructions known not to move the robot (`WaitTime`, `SetDO`,
+//! `TPWrite`, `ConfJ`, …, `MoveExtJ` for external axes), and assignments. Blank, comment,
+//! header and framing lines pass in their exact shape. Control flow, other motion
+//! instructions and anything unrecognised are findings; a second target, an instruction
+//! name inside another statement (a missing `;`), an unbalanced framing line or a string
+//! that does not end on its line are malformed, under both policies.
 //!
 //! # What is rewritten
 //!
@@ -65,34 +83,23 @@
 //!
 //! # Emission rules (what the daemon relies on)
 //!
-//! 1. A statement that holds a target (a `MoveAbsJ`, with inline or named target, or a
-//!    `jointtarget` declaration, arrays and PERS included) is never emitted, not one byte
-//!    of it, before its `;` has arrived and every target in it is compensated. It is then
-//!    emitted whole, rewritten, compensated with the [`Compensator`](crate::compensate::Compensator)
-//!    of the call in which its `;` arrived. A held statement starts at its first token
-//!    (`MoveAbsJ`, or the first of `LOCAL`/`TASK`/`CONST`/`VAR`/`PERS`); the indentation
-//!    before it is pass-through text.
-//! 2. Text that holds no target is emitted as soon as it is known to be final: every byte
-//!    up to the name or number being read at the end of the chunk (which may still turn
-//!    out to be `MoveAbsJ`), so at least every complete line that is not inside a held
-//!    statement. Two short holds exist besides targets: declaration keywords until the
-//!    type name shows whether they declare a `jointtarget`, and a declared jointtarget
-//!    name until the next token shows whether it is assigned. Memory stays bounded: a
-//!    held statement (or hold) longer than [`RewriteOptions::max_statement_bytes`] is a
-//!    [`RewriteErrorKind::StatementTooLong`] error; pass-through lines of any length stream
-//!    through (a name or number longer than 256 bytes is no longer held). The table of
-//!    declared names grows with the declarations of the program.
-//! 3. On any error the failing statement is not emitted: the bytes before it are, and
-//!    then nothing more, and every later call returns the same error. Output is never
-//!    reordered or duplicated, and the same input gives the same output and events however
-//!    it is split into chunks.
-//! 4. Untouched text is byte-identical: CRLF, a BOM, UTF-8, `%%%` headers, a missing final
-//!    newline and long lines pass through unchanged.
-//!
-//! Two readers, one result: an inline `MoveAbsJ` in plain ASCII text (no comment or
-//! string before its `;`) whose `;` is already in the buffer is read straight from the
-//! bytes (`fast.rs`); everything else, and every error, goes through tokens. Both give the
-//! same output and events (`tests/rapid_props.rs`).
+//! 1. Input is read a complete line at a time. A blank, comment, header, framing or
+//!    control line is emitted once it is complete. A statement is held from its first
+//!    token to its `;` and emitted whole (with everything before it that is not yet
+//!    emitted), once the line holding its `;` is complete and the statement has passed:
+//!    compensated with the [`Compensator`](crate::compensate::Compensator) of the call in
+//!    which that line arrived.
+//! 2. Memory stays bounded: the line being read and the open statement with it may hold at
+//!    most [`RewriteOptions::max_statement_bytes`]; more is a
+//!    [`RewriteErrorKind::StatementTooLong`] error. The table of declared names grows
+//!    with the declarations of the program.
+//! 3. On any error the failing statement is not emitted: the bytes before it are (its
+//!    indentation at most), and then nothing more, and every later call returns the same
+//!    error. Output is never reordered or duplicated, and the same input gives the same
+//!    output, events and error however it is split into chunks.
+//! 4. Untouched text is byte-identical: CRLF, a BOM, UTF-8, `%%%` headers and a missing
+//!    final newline pass through unchanged. An unterminated statement at the end of the
+//!    input, and a header that never closes, are errors.
 //!
 //! Counting: [`StreamRewriter::statements`] counts `;` outside strings and comments.
 //! Lines count `\n`; columns count characters (UTF-8 lead bytes), both 1-based.
@@ -101,13 +108,14 @@
 //! parameter, by `CallByVar`, or in another task is not seen; `ALIAS` types of
 //! `jointtarget` are not followed (a target declared with one is then an undeclared name).
 
+mod args;
 mod axis_texts;
+mod classify;
 pub mod error;
-mod fast;
 pub mod finding;
 pub mod format;
+mod framing;
 mod jointtarget;
-mod keyword;
 mod lexer;
 mod names;
 mod number;

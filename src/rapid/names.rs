@@ -52,11 +52,6 @@ pub(crate) struct Names {
 }
 
 impl Names {
-    /// Whether nothing is declared (lets the caller skip look-ups).
-    pub fn is_empty(&self) -> bool {
-        self.module.is_empty() && self.routine.is_empty()
-    }
-
     /// The entry for `name` (routine scope first), if declared.
     pub fn get_mut(&mut self, name: &[u8]) -> Option<&mut Entry> {
         self.scratch.clear();

@@ -73,29 +73,6 @@ pub(crate) fn fast_prefix(bytes: &[u8]) -> Option<(usize, f64)> {
     Some((i, if k >= 0 { m * p } else { m / p }))
 }
 
-/// `digits[.digits]` or `.digits` at the start of `bytes`, ended by `,` or `]`: the plain
-/// form joint values take, with at most [`FAST_DIGITS`] digits whose value is at most 2^53.
-/// Returns the length read (without the separator) and the value, which is
-/// [`fast_prefix`]'s; `None` for any other form.
-pub(crate) fn plain_decimal(bytes: &[u8]) -> Option<(usize, f64)> {
-    let (mut i, mut mantissa) = digits(bytes, 0, 0);
-    let int_digits = i;
-    let mut frac = 0;
-    if bytes.get(i) == Some(&b'.') {
-        (i, mantissa) = digits(bytes, i + 1, mantissa);
-        frac = i - int_digits - 1;
-    }
-    let digits = int_digits + frac;
-    if digits == 0
-        || digits > FAST_DIGITS
-        || mantissa > EXACT_MANTISSA
-        || !matches!(bytes.get(i), Some(b',' | b']'))
-    {
-        return None;
-    }
-    Some((i, mantissa as f64 / POW10[frac]))
-}
-
 /// The decimal digits of `bytes` from `i` appended to `mantissa` (wrapping: the caller
 /// bounds the count): where they end and the new mantissa.
 #[inline]

@@ -1,23 +1,22 @@
-//! The streaming rewriter: bytes in, in chunks of any size; final bytes out, with every
-//! statement that holds a joint target held back until its `;` and emitted whole,
-//! compensated. The emission rules are stated in the [module docs](super).
+//! The streaming rewriter: bytes in, in chunks of any size; final bytes out. The input is
+//! read line by line by the one definition of lines, framing lines, the `%%%` header and
+//! statements (`protocol/PROTOCOL.md` §3); every statement is held back until its `;`,
+//! classified (`classify.rs`), checked and emitted whole, compensated. The emission
+//! rules are stated in the [module docs](super).
 
 use crate::compensate::Compensator;
 
 use super::axis_texts::AxisTexts;
+use super::classify::{control_prefix, is_control_head};
 use super::error::{RewriteError, RewriteErrorKind};
-use super::fast::{self, FastTarget};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{DEFAULT_DECIMALS, MAX_DECIMALS, MIN_DECIMALS};
-use super::jointtarget::{Cursor, JointLiteral};
-use super::keyword::{keyword, Kw};
+use super::framing::{self, Framing};
+use super::jointtarget::{Cursor, ParseFail};
 use super::lexer::{Lexer, TokKind, Token};
 use super::names::{Entry, Names, Storage};
 use super::scan::ScannedTarget;
-use super::statement::{
-    compensate_literal, declare, finding, note_compensated_use, plan_declaration, plan_moveabsj,
-    Ctx, DeclWords, Plan, MAX_NAME_BYTES,
-};
+use super::statement::{finding, plan_statement, Ctx, Plan};
 
 /// Default limit on a held statement, bytes.
 pub const DEFAULT_MAX_STATEMENT_BYTES: usize = 64 * 1024;
@@ -75,39 +74,19 @@ pub struct Change {
     pub orientation_residual_rad: f64,
 }
 
-/// Longest token in progress that is held back in pass-through text, bytes; a longer one
-/// can be neither a keyword nor a declared name, so it streams.
-const MAX_PENDING_TOKEN_BYTES: u64 = MAX_NAME_BYTES as u64;
+/// The UTF-8 byte order mark, skipped at the start of the stream.
+const BOM: &[u8] = b"\xEF\xBB\xBF";
 
-/// What the rewriter is doing at the statement level.
+/// Where the stream is with its `%%%` header.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Mode {
-    /// Pass-through text.
-    Pass,
-    /// `LOCAL`/`TASK`/`CONST`/`VAR`/`PERS` seen: held until the type shows whether this
-    /// declares a `jointtarget`. `storage` tells whether `CONST`/`VAR`/`PERS` was seen.
-    DeclCandidate {
-        /// Whether `CONST`, `VAR` or `PERS` was among the keywords.
-        storage: bool,
-    },
-    /// A `jointtarget` declaration, held to its `;`.
-    Decl,
-    /// A `MoveAbsJ`, held to its `;`.
-    MoveAbsJ,
-    /// A declared jointtarget name in pass-through code: held until the next tokens show
-    /// whether it is assigned (`name :=`, `name.robax.rax_2 :=`, `name{i} :=`).
-    AssignCandidate(AssignStep),
-}
-
-/// Where an assignment candidate is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum AssignStep {
-    /// After the name or a component or an index.
-    AfterName,
-    /// After a `.`.
-    AfterDot,
-    /// Inside `{…}`, at this nesting.
-    InIndex(u32),
+enum Header {
+    /// Nothing but blank and comment lines yet: a line starting with `%` opens the header.
+    Allowed,
+    /// Inside the header, opened on this line: skipped up to the next line starting with `%`.
+    Open(u64),
+    /// A statement or a framing line has been read: `%` starts a statement (a late-binding
+    /// call), which is not forwarded.
+    Closed,
 }
 
 /// Counts the lines of the bytes emitted so far.
@@ -152,35 +131,25 @@ impl LineCount {
 pub struct StreamRewriter {
     /// Policy, decimals and the statement limit.
     options: RewriteOptions,
-    /// The resumable lexer.
-    lexer: Lexer,
     /// Bytes received and not yet emitted (plus, transiently, emitted ones before
     /// compaction); `buf[0]` is at absolute offset `origin`.
     buf: Vec<u8>,
     /// Absolute stream offset of `buf[0]`.
     origin: u64,
+    /// Absolute offset of the first byte of the line not yet read.
+    line_start: u64,
+    /// 1-based number of that line.
+    line_no: u64,
     /// Absolute offset up to which output has been produced.
     emitted: u64,
-    /// The statement-level state.
-    mode: Mode,
-    /// Where the held region starts (valid while `mode` holds).
-    hold_start: u64,
-    /// Line of the held region's first token.
-    hold_line: u64,
-    /// Column of the held region's first token.
-    hold_col: u64,
-    /// The held statement's tokens (no comments).
+    /// The `%%%` header's state.
+    header: Header,
+    /// The open statement's tokens (no comments), through its `;` once complete.
     toks: Vec<Token>,
+    /// The tokens of the line being read (reused).
+    line_toks: Vec<Token>,
     /// The plan of the statement being completed (kept for its allocations).
     plan: Plan,
-    /// The name token of an assignment candidate.
-    assign_name: Option<Token>,
-    /// Bracket nesting of pass-through code (reset at `;`).
-    depth: u32,
-    /// Inside a declaration of another type, up to its `;`: its name is no assignment.
-    other_decl: bool,
-    /// The previous token was `jointtarget` inside parentheses: a parameter name follows.
-    param_type: bool,
     /// Declared jointtarget names.
     names: Names,
     /// Statements completed (`;` outside strings and comments).
@@ -198,20 +167,15 @@ impl StreamRewriter {
     pub fn new(options: RewriteOptions) -> StreamRewriter {
         StreamRewriter {
             options,
-            lexer: Lexer::default(),
             buf: Vec::new(),
             origin: 0,
+            line_start: 0,
+            line_no: 1,
             emitted: 0,
-            mode: Mode::Pass,
-            hold_start: 0,
-            hold_line: 1,
-            hold_col: 1,
+            header: Header::Allowed,
             toks: Vec::new(),
+            line_toks: Vec::new(),
             plan: Plan::default(),
-            assign_name: None,
-            depth: 0,
-            other_decl: false,
-            param_type: false,
             names: Names::default(),
             statements: 0,
             lines: LineCount::default(),
@@ -238,8 +202,8 @@ impl StreamRewriter {
         self.process(chunk, Some(comp), out, events, &mut Vec::new(), false)
     }
 
-    /// End of input: flushes the remainder; an unterminated statement that holds a
-    /// target is an error (nothing of it is emitted).
+    /// End of input: flushes the remainder; an unterminated statement is an error (nothing
+    /// of it is emitted).
     pub fn finish(
         &mut self,
         comp: &Compensator,
@@ -264,14 +228,19 @@ impl StreamRewriter {
         self.lines.newlines
     }
 
-    /// Bytes received but not yet emitted (held or pending), for monitoring.
+    /// Bytes received but not yet emitted (held or pending), for monitoring; more than
+    /// zero while a statement or a line is incomplete.
     pub fn held_bytes(&self) -> u64 {
-        self.lexer.pos() - self.emitted
+        self.received() - self.emitted
     }
 
     /// The error that stopped this rewriter, if any.
     pub fn error(&self) -> Option<&RewriteError> {
         self.failed.as_ref()
+    }
+
+    fn received(&self) -> u64 {
+        self.origin + self.buf.len() as u64
     }
 
     /// The one mechanism behind [`feed`](Self::feed), [`finish`](Self::finish) and the
@@ -293,8 +262,8 @@ impl StreamRewriter {
                 return Ok(());
             }
             return Err(RewriteError {
-                line: self.lexer.line(),
-                column: self.lexer.col(),
+                line: self.line_no,
+                column: 1,
                 kind: RewriteErrorKind::AfterFinish,
             });
         }
@@ -302,32 +271,46 @@ impl StreamRewriter {
             return self.fail(e, out);
         }
         self.buf.extend_from_slice(chunk);
-        while let Some(t) = self.lexer.next(&self.buf, self.origin, eof) {
-            if let Err(e) = self.on_token(t, comp, out, events, scanned) {
+        loop {
+            let from = (self.line_start - self.origin) as usize;
+            let rest = self.buf.get(from..).unwrap_or(&[]);
+            let end = match memchr::memchr(b'\n', rest) {
+                Some(k) => self.line_start + k as u64 + 1,
+                None if eof && !rest.is_empty() => self.received(),
+                None => break,
+            };
+            if let Err(e) = self.on_line(self.line_start, end, comp, out, events, scanned) {
                 return self.fail(e, out);
             }
+            self.line_start = end;
+            self.line_no += 1;
         }
-        if self.holding() && self.lexer.pos() - self.hold_start > self.limit() {
+        if self.received() - self.hold_start() > self.limit() {
             let e = self.too_long();
             return self.fail(e, out);
         }
         if eof {
-            match self.mode {
-                Mode::Decl | Mode::MoveAbsJ => {
-                    let e = RewriteError {
-                        line: self.hold_line,
-                        column: self.hold_col,
-                        kind: RewriteErrorKind::Unterminated,
-                    };
-                    return self.fail(e, out);
-                }
-                Mode::DeclCandidate { .. } | Mode::AssignCandidate(_) => self.release(),
-                Mode::Pass => {}
+            if let Some(t) = self.toks.first() {
+                let e = RewriteError {
+                    line: t.line,
+                    column: t.col,
+                    kind: RewriteErrorKind::Unterminated,
+                };
+                return self.fail(e, out);
+            }
+            if let Header::Open(line) = self.header {
+                let e = RewriteError {
+                    line,
+                    column: 1,
+                    kind: RewriteErrorKind::Malformed(
+                        "the `%%%` header opened here is never closed: nothing after it would run"
+                            .to_string(),
+                    ),
+                };
+                return self.fail(e, out);
             }
             self.finished = true;
         }
-        let limit = self.emit_limit();
-        self.emit_upto(limit, out);
         self.compact();
         Ok(())
     }
@@ -351,42 +334,47 @@ impl StreamRewriter {
         Ok(())
     }
 
+    /// Where the held bytes that count against the limit start: the open statement's first
+    /// token, else the line being read.
+    fn hold_start(&self) -> u64 {
+        self.toks.first().map_or(self.line_start, |t| t.start)
+    }
+
     fn limit(&self) -> u64 {
         self.options.max_statement_bytes as u64
     }
 
+    /// The held bytes exceed the limit: at the open statement, else at the line being read.
     fn too_long(&self) -> RewriteError {
+        let (line, column) = match self.toks.first() {
+            Some(t) => (t.line, t.col),
+            None => {
+                let from = (self.line_start - self.origin) as usize;
+                let rest = self.buf.get(from..).unwrap_or(&[]);
+                let blanks = rest
+                    .iter()
+                    .take_while(|c| matches!(c, b' ' | b'\t'))
+                    .count();
+                (self.line_no, 1 + blanks as u64)
+            }
+        };
         RewriteError {
-            line: self.hold_line,
-            column: self.hold_col,
+            line,
+            column,
             kind: RewriteErrorKind::StatementTooLong {
                 limit_bytes: self.options.max_statement_bytes,
             },
         }
     }
 
-    /// Records the error, emits the final bytes before the failing statement, and stops.
+    /// Records the error, emits the final bytes before the failing statement (its
+    /// indentation), and stops.
     fn fail(&mut self, e: RewriteError, out: &mut Vec<u8>) -> Result<(), RewriteError> {
-        if self.holding() {
-            self.emit_upto(self.hold_start, out);
+        if let Some(start) = self.toks.first().map(|t| t.start) {
+            self.emit_upto(start, out);
         }
         self.failed = Some(e.clone());
         Err(e)
-    }
-
-    fn holding(&self) -> bool {
-        self.mode != Mode::Pass
-    }
-
-    /// Up to where the received bytes are final.
-    fn emit_limit(&self) -> u64 {
-        if self.holding() {
-            return self.hold_start;
-        }
-        match self.lexer.pending_start() {
-            Some(s) if self.lexer.pos() - s <= MAX_PENDING_TOKEN_BYTES => s.max(self.emitted),
-            _ => self.lexer.pos(),
-        }
     }
 
     fn emit_upto(&mut self, limit: u64, out: &mut Vec<u8>) {
@@ -410,212 +398,225 @@ impl StreamRewriter {
         }
     }
 
-    fn hold(&mut self, mode: Mode, t: &Token) {
-        self.mode = mode;
-        self.hold_start = t.start;
-        self.hold_line = t.line;
-        self.hold_col = t.col;
-        self.toks.clear();
-        self.toks.push(*t);
-    }
-
-    fn release(&mut self) {
-        self.mode = Mode::Pass;
-        self.toks.clear();
-        self.assign_name = None;
-    }
-
-    fn text(&self, t: &Token) -> &[u8] {
-        tok_text(&self.buf, self.origin, t)
-    }
-
-    fn on_token(
+    /// One complete line `[a, b)` (its line feed included, except at the end of the input).
+    fn on_line(
         &mut self,
-        t: Token,
+        a: u64,
+        b: u64,
         comp: Option<&Compensator>,
         out: &mut Vec<u8>,
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
     ) -> Result<(), RewriteError> {
-        if self.holding() && t.end - self.hold_start > self.limit() {
+        let line_no = self.line_no;
+        // Held bytes are bounded: the line, and the open statement with it. (The same
+        // check runs on an incomplete line after each chunk, so any split gives the same
+        // error.)
+        if b - self.hold_start() > self.limit() {
             return Err(self.too_long());
         }
-        match self.mode {
-            Mode::Pass => self.pass_token(t, comp, out, events, scanned),
-            Mode::DeclCandidate { storage } => {
-                if t.kind == TokKind::Ident {
-                    match keyword(self.text(&t)) {
-                        Some(Kw::Scope | Kw::Storage) => {
-                            let storage = storage || keyword(self.text(&t)) == Some(Kw::Storage);
-                            self.mode = Mode::DeclCandidate { storage };
-                            self.toks.push(t);
-                            return Ok(());
-                        }
-                        Some(Kw::JointTarget) if storage => {
-                            if self.fast_declaration(&t, comp, out, events, scanned) {
-                                return Ok(());
-                            }
-                            self.mode = Mode::Decl;
-                            self.toks.push(t);
-                            return Ok(());
-                        }
-                        _ => {}
-                    }
-                }
-                // Not a jointtarget declaration: the held keywords are final after all.
-                self.release();
-                self.other_decl = storage;
-                self.pass_token(t, comp, out, events, scanned)
+        let mut start = a;
+        let mut col = 1;
+        let whole = &self.buf[(a - self.origin) as usize..(b - self.origin) as usize];
+        if a == 0 && whole.starts_with(BOM) {
+            start += BOM.len() as u64;
+            col = 2;
+        }
+        let bytes = &whole[(start - a) as usize..];
+        if let Some(k) = bytes
+            .iter()
+            .position(|&c| c < 0x20 && !matches!(c, b'\t' | b'\r' | b'\n'))
+        {
+            let column = col + columns(&bytes[..k]);
+            return Err(RewriteError {
+                line: line_no,
+                column,
+                kind: RewriteErrorKind::Malformed(format!(
+                    "control character 0x{:02X}: a RAPID program holds none outside tab, CR and LF",
+                    bytes[k]
+                )),
+            });
+        }
+        let first = bytes
+            .iter()
+            .position(|c| !matches!(c, b' ' | b'\t' | b'\r' | b'\n'))
+            .map(|k| bytes[k]);
+        if let Header::Open(_) = self.header {
+            if first == Some(b'%') {
+                self.header = Header::Closed;
             }
-            Mode::Decl | Mode::MoveAbsJ => {
-                self.toks.push(t);
-                if t.is(b';') {
-                    self.statements += 1;
-                    self.complete(comp, out, events, scanned)?;
-                    self.release();
-                    self.depth = 0;
-                    self.other_decl = false;
-                    self.param_type = false;
+            self.emit_upto(b, out);
+            return Ok(());
+        }
+        if self.toks.is_empty() {
+            match first {
+                None | Some(b'!') => {
+                    self.emit_upto(b, out);
+                    return Ok(());
                 }
-                Ok(())
-            }
-            Mode::AssignCandidate(step) => {
-                let next = match (step, t.kind) {
-                    (AssignStep::AfterName, TokKind::Assign) => {
-                        self.assignment(events)?;
-                        self.release();
-                        return Ok(());
-                    }
-                    (AssignStep::AfterName, TokKind::Punct(b'.')) => Some(AssignStep::AfterDot),
-                    (AssignStep::AfterName, TokKind::Punct(b'{')) => Some(AssignStep::InIndex(1)),
-                    (AssignStep::AfterDot, TokKind::Ident) => Some(AssignStep::AfterName),
-                    (AssignStep::InIndex(_), TokKind::Punct(b';')) => None,
-                    (AssignStep::InIndex(n), TokKind::Punct(b'{')) => {
-                        Some(AssignStep::InIndex(n + 1))
-                    }
-                    (AssignStep::InIndex(1), TokKind::Punct(b'}')) => Some(AssignStep::AfterName),
-                    (AssignStep::InIndex(n), TokKind::Punct(b'}')) => {
-                        Some(AssignStep::InIndex(n - 1))
-                    }
-                    (AssignStep::InIndex(n), _) => Some(AssignStep::InIndex(n)),
-                    _ => None,
-                };
-                match next {
-                    Some(s) => {
-                        self.mode = Mode::AssignCandidate(s);
-                        self.toks.push(t);
-                        Ok(())
-                    }
-                    None => {
-                        self.release();
-                        self.pass_token(t, comp, out, events, scanned)
-                    }
+                Some(b'%') if self.header == Header::Allowed => {
+                    self.header = Header::Open(line_no);
+                    self.emit_upto(b, out);
+                    return Ok(());
                 }
+                _ => {}
             }
         }
+        let mut line_toks = std::mem::take(&mut self.line_toks);
+        line_toks.clear();
+        let mut lx = Lexer::at(start, line_no, col);
+        let upto = &self.buf[..(b - self.origin) as usize];
+        while let Some(t) = lx.next(upto, self.origin, true) {
+            line_toks.push(t);
+        }
+        let result = self.on_tokens(&line_toks, b, comp, out, events, scanned);
+        self.line_toks = line_toks;
+        result
     }
 
-    /// A token of pass-through code: tracks nesting, scopes and parameters, and starts a
-    /// hold where a target or an assignment may begin (or, for a `MoveAbsJ` the fast path
-    /// takes, emits the whole statement).
-    fn pass_token(
+    /// The tokens of one line, which ends at `b`.
+    fn on_tokens(
         &mut self,
-        t: Token,
+        line_toks: &[Token],
+        b: u64,
         comp: Option<&Compensator>,
         out: &mut Vec<u8>,
         events: &mut Vec<Event>,
         scanned: &mut Vec<ScannedTarget>,
     ) -> Result<(), RewriteError> {
-        let param_type = std::mem::take(&mut self.param_type);
-        match t.kind {
-            TokKind::Punct(b';') => {
+        for t in line_toks {
+            if t.kind == TokKind::Str && !string_closed(self.text(t)) {
+                return Err(RewriteError {
+                    line: t.line,
+                    column: t.col,
+                    kind: RewriteErrorKind::Malformed(
+                        "a string that does not end on its line".to_string(),
+                    ),
+                });
+            }
+        }
+        if self.toks.is_empty() {
+            let cur = self.cursor(line_toks);
+            if framing::is_framing(&cur) {
+                self.framing_line(line_toks)?;
+                self.header = Header::Closed;
+                self.emit_upto(b, out);
+                return Ok(());
+            }
+            if self.control_line(line_toks, events)? {
+                self.header = Header::Closed;
+                self.emit_upto(b, out);
+                return Ok(());
+            }
+        }
+        for t in line_toks {
+            if self.toks.is_empty() {
+                self.header = Header::Closed;
+            }
+            self.toks.push(*t);
+            if t.is(b';') {
                 self.statements += 1;
-                self.depth = 0;
-                self.other_decl = false;
+                self.complete(comp, out, events, scanned)?;
+                self.toks.clear();
             }
-            TokKind::Punct(b'(' | b'[' | b'{') => self.depth += 1,
-            TokKind::Punct(b')' | b']' | b'}') => self.depth = self.depth.saturating_sub(1),
-            TokKind::Ident if t.end - t.start <= MAX_NAME_BYTES as u64 => {
-                let w = self.text(&t);
-                if self.depth > 0 {
-                    if param_type {
-                        let entry = Entry {
-                            display: String::from_utf8_lossy(w).into_owned(),
-                            storage: Storage::Param,
-                            literal: false,
-                            dims: 0,
-                            module_local: false,
-                            decl_line: t.line,
-                            assigned_line: None,
-                            used_line: None,
-                        };
-                        let key = w.to_vec();
-                        self.names.declare(&key, entry);
-                    } else if keyword(w) == Some(Kw::JointTarget) {
-                        self.param_type = true;
-                    }
-                    return Ok(());
-                }
-                match keyword(w) {
-                    Some(Kw::MoveAbsJ) => {
-                        if !self.fast_moveabsj(&t, comp, out, events, scanned) {
-                            self.hold(Mode::MoveAbsJ, &t);
-                        }
-                    }
-                    Some(Kw::Storage) => self.hold(Mode::DeclCandidate { storage: true }, &t),
-                    Some(Kw::Scope) => self.hold(Mode::DeclCandidate { storage: false }, &t),
-                    Some(Kw::Routine) => self.names.enter_routine(),
-                    Some(Kw::EndRoutine) => self.names.leave_routine(),
-                    Some(Kw::EndModule) => self.names.end_module(),
-                    Some(Kw::JointTarget) => {}
-                    None => {
-                        if !self.other_decl
-                            && !self.names.is_empty()
-                            && self
-                                .names
-                                .get_mut(tok_text(&self.buf, self.origin, &t))
-                                .is_some()
-                        {
-                            self.hold(Mode::AssignCandidate(AssignStep::AfterName), &t);
-                            self.assign_name = Some(t);
-                        }
-                    }
-                }
-            }
-            _ => {}
+        }
+        if self.toks.is_empty() {
+            self.emit_upto(b, out);
         }
         Ok(())
     }
 
-    /// `name … :=` outside a declaration: the name's value changes at run time.
-    fn assignment(&mut self, events: &mut Vec<Event>) -> Result<(), RewriteError> {
-        let Some(at) = self.assign_name else {
-            return Ok(());
-        };
-        let Some(e) = self.names.get_mut(tok_text(&self.buf, self.origin, &at)) else {
-            return Ok(());
-        };
-        if e.storage == Storage::Param {
-            return Ok(());
+    fn cursor<'a>(&'a self, toks: &'a [Token]) -> Cursor<'a> {
+        Cursor {
+            toks,
+            i: 0,
+            text: &self.buf,
+            origin: self.origin,
         }
-        e.assigned_line.get_or_insert(at.line);
-        let Some(used) = e.used_line else {
-            return Ok(());
-        };
-        let message = format!(
-            "`{}` is assigned at run time here, after the MoveAbsJ on line {used} used its declared value: that move may run with an uncompensated target",
-            e.display
-        );
-        finding(
-            self.options.policy,
-            FindingKind::RuntimeRecord,
-            &at,
-            message,
-            events,
-        )
     }
 
-    /// The held statement's `;` has arrived: plan it, and emit it whole if it succeeds.
+    fn text(&self, t: &Token) -> &[u8] {
+        let a = (t.start.saturating_sub(self.origin)) as usize;
+        let b = (t.end.saturating_sub(self.origin)) as usize;
+        self.buf.get(a..b).unwrap_or(&[])
+    }
+
+    /// A control line: a line that starts with `IF`, `ELSE`, `ENDFOR`… and holds no `;`
+    /// (`IF b THEN`, `ENDIF`, a compact `IF b` whose statement is on the next line). It is
+    /// a unit of its own, as on the controller side, and a finding. `false` if the line is
+    /// none.
+    fn control_line(
+        &mut self,
+        line_toks: &[Token],
+        events: &mut Vec<Event>,
+    ) -> Result<bool, RewriteError> {
+        let Some(first) = line_toks.first().copied() else {
+            return Ok(false);
+        };
+        if first.kind != TokKind::Ident
+            || !is_control_head(self.text(&first))
+            || line_toks.iter().any(|t| t.is(b';'))
+        {
+            return Ok(false);
+        }
+        let mut cur = self.cursor(line_toks);
+        control_prefix(&mut cur, line_toks.len()).map_err(|f| malformed_line(f, line_toks, ""))?;
+        if let Some(t) = cur.peek().copied() {
+            return Err(RewriteError {
+                line: t.line,
+                column: t.col,
+                kind: RewriteErrorKind::Malformed(format!(
+                    "{} after control flow on a line without `;`: put the statement on a line of its own",
+                    cur.describe(Some(&t))
+                )),
+            });
+        }
+        let w = String::from_utf8_lossy(self.text(&first)).into_owned();
+        let mut found = Vec::new();
+        finding(
+            self.options.policy,
+            FindingKind::ControlFlow,
+            &first,
+            format!("`{w}` is control flow, which the streaming controller side does not run (flatten the program, e.g. with the OLP's inline-subprograms option)"),
+            &mut found,
+        )?;
+        events.append(&mut found);
+        Ok(true)
+    }
+
+    /// A framing line: checked for its exact shape, then applied to the scopes of names.
+    fn framing_line(&mut self, line_toks: &[Token]) -> Result<(), RewriteError> {
+        let mut cur = self.cursor(line_toks);
+        let framing =
+            framing::read(&mut cur).map_err(|f| malformed_line(f, line_toks, "framing line: "))?;
+        match framing {
+            Framing::Module => {}
+            Framing::EndModule => self.names.end_module(),
+            Framing::EndRoutine => self.names.leave_routine(),
+            Framing::Routine { jointtarget_params } => {
+                self.names.enter_routine();
+                for i in jointtarget_params {
+                    let t = line_toks[i];
+                    let w = self.text(&t).to_vec();
+                    let entry = Entry {
+                        display: String::from_utf8_lossy(&w).into_owned(),
+                        storage: Storage::Param,
+                        literal: false,
+                        dims: 0,
+                        module_local: false,
+                        decl_line: t.line,
+                        assigned_line: None,
+                        used_line: None,
+                    };
+                    self.names.declare(&w, entry);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The open statement's `;` has arrived: classify and plan it, and emit it whole if it
+    /// passes.
     fn complete(
         &mut self,
         comp: Option<&Compensator>,
@@ -624,7 +625,8 @@ impl StreamRewriter {
         scanned: &mut Vec<ScannedTarget>,
     ) -> Result<(), RewriteError> {
         let toks = std::mem::take(&mut self.toks);
-        let mut plan = self.take_plan();
+        let mut plan = std::mem::take(&mut self.plan);
+        plan.clear();
         let result = {
             let mut cur = Cursor {
                 toks: &toks,
@@ -637,186 +639,20 @@ impl StreamRewriter {
                 options: &self.options,
                 comp,
             };
-            match self.mode {
-                Mode::MoveAbsJ => plan_moveabsj(&mut cur, &mut ctx, &mut plan),
-                _ => plan_declaration(&mut cur, &mut ctx, &mut plan),
-            }
+            plan_statement(&mut cur, &mut ctx, &mut plan)
         };
-        let end = toks.last().map(|t| t.end).unwrap_or(self.hold_start);
+        let span = toks.first().zip(toks.last()).map(|(a, z)| (a.start, z.end));
         self.toks = toks;
         if let Err(e) = result {
             self.plan = plan;
             return Err(e);
         }
-        self.emit_plan(self.hold_start, end, plan, out, events, scanned);
+        if let Some((start, end)) = span {
+            self.emit_plan(start, end, plan, out, events, scanned);
+        } else {
+            self.plan = plan;
+        }
         Ok(())
-    }
-
-    /// A `MoveAbsJ` in plain text, whole in the buffer, with an inline literal or a name
-    /// that passes ([`note_compensated_use`]: declared with a literal, compensated there):
-    /// planned and emitted straight from the bytes ([`super::fast`]), as [`plan_moveabsj`]
-    /// would. `false` (nothing done) sends it through the token path, which also reports
-    /// every error and finding.
-    fn fast_moveabsj(
-        &mut self,
-        kw: &Token,
-        comp: Option<&Compensator>,
-        out: &mut Vec<u8>,
-        events: &mut Vec<Event>,
-        scanned: &mut Vec<ScannedTarget>,
-    ) -> bool {
-        let rest = after(&self.buf, self.origin, kw);
-        let Some(m) = fast::moveabsj(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
-            return false;
-        };
-        let end = kw.end + m.extent.len as u64;
-        if end - kw.start > self.limit() {
-            return false;
-        }
-        let plan = match &m.target {
-            FastTarget::Literal(lit) => match self.plan_literal(lit, None, comp) {
-                Some(plan) => plan,
-                None => return false,
-            },
-            FastTarget::Name { span, line } => {
-                let name = rest.get(span.0..span.1).unwrap_or(&[]);
-                if !note_compensated_use(&mut self.names, name, *line) {
-                    return false;
-                }
-                self.take_plan()
-            }
-        };
-        // The keyword holds no line feed.
-        self.emit_fast(kw.start, end, 0, m.extent, plan, out, events, scanned);
-        true
-    }
-
-    /// The reused plan buffer, emptied (hand it back through `self.plan` once used).
-    fn take_plan(&mut self) -> Plan {
-        let mut plan = std::mem::take(&mut self.plan);
-        plan.clear();
-        plan
-    }
-
-    /// The plan for one literal read by the fast path, or `None` (the plan buffer kept)
-    /// where [`compensate_literal`] fails: the token path then reports the error.
-    fn plan_literal(
-        &mut self,
-        lit: &JointLiteral,
-        name: Option<String>,
-        comp: Option<&Compensator>,
-    ) -> Option<Plan> {
-        let mut plan = self.take_plan();
-        let cur = Cursor {
-            toks: &[],
-            i: 0,
-            text: &self.buf,
-            origin: self.origin,
-        };
-        let ctx = Ctx {
-            names: &mut self.names,
-            options: &self.options,
-            comp,
-        };
-        let declaration = name.is_some();
-        match compensate_literal(&cur, lit, name, declaration, &ctx, &mut plan) {
-            Ok(()) => Some(plan),
-            Err(_) => {
-                self.plan = plan;
-                None
-            }
-        }
-    }
-
-    /// Ends a statement `[start, end)` read by the fast path: the lexer moves past the
-    /// bytes after the keyword (`extent`), and the statement, with `head_newlines` line
-    /// feeds before those bytes, is emitted with `plan`.
-    #[allow(clippy::too_many_arguments)]
-    fn emit_fast(
-        &mut self,
-        start: u64,
-        end: u64,
-        head_newlines: u64,
-        extent: fast::Extent,
-        plan: Plan,
-        out: &mut Vec<u8>,
-        events: &mut Vec<Event>,
-        scanned: &mut Vec<ScannedTarget>,
-    ) {
-        self.lexer
-            .skip_ascii_counted(extent.len, extent.newlines, extent.last_newline);
-        self.statements += 1;
-        self.release();
-        self.depth = 0;
-        self.other_decl = false;
-        self.param_type = false;
-        self.emit_upto(start, out);
-        // The statement ends with its `;`.
-        self.lines
-            .note_counted(head_newlines + extent.newlines, false);
-        self.emit_counted(start, end, plan, out, events, scanned);
-    }
-
-    /// A `CONST` or `VAR` jointtarget declaration with a literal value in plain text, whole
-    /// in the buffer, whose keywords up to `jointtarget` (`kw`) are held: planned and
-    /// emitted straight from the bytes ([`super::fast`]), as [`plan_declaration`] would.
-    /// `false` (nothing done) sends it through the token path: also every `PERS` (a
-    /// finding), array and error.
-    fn fast_declaration(
-        &mut self,
-        kw: &Token,
-        comp: Option<&Compensator>,
-        out: &mut Vec<u8>,
-        events: &mut Vec<Event>,
-        scanned: &mut Vec<ScannedTarget>,
-    ) -> bool {
-        let mut words = DeclWords::default();
-        for t in &self.toks {
-            if !words.take(tok_text(&self.buf, self.origin, t)) {
-                return false;
-            }
-        }
-        if words.storage == Storage::Pers {
-            return false;
-        }
-        let rest = after(&self.buf, self.origin, kw);
-        let Some(d) = fast::declaration(rest, kw.end, self.lexer.line(), self.lexer.col()) else {
-            return false;
-        };
-        let end = kw.end + d.extent.len as u64;
-        let (n0, n1) = d.name;
-        let Some(name) = rest
-            .get(n0..n1)
-            .filter(|n| n.len() <= MAX_NAME_BYTES)
-            .and_then(|n| std::str::from_utf8(n).ok())
-            .map(str::to_string)
-        else {
-            return false;
-        };
-        if end - self.hold_start > self.limit() {
-            return false;
-        }
-        let Some(plan) = self.plan_literal(&d.lit, Some(name.clone()), comp) else {
-            return false;
-        };
-        declare(&mut self.names, name, words, true, 0, self.hold_line);
-        let a = (kw.end - self.origin) as usize;
-        let held = self
-            .buf
-            .get((self.hold_start - self.origin) as usize..a)
-            .unwrap_or(&[]);
-        let head_newlines = crate::lines::count_line_feeds(held);
-        self.emit_fast(
-            self.hold_start,
-            end,
-            head_newlines,
-            d.extent,
-            plan,
-            out,
-            events,
-            scanned,
-        );
-        true
     }
 
     /// Emits the completed statement `[start, end)` with its planned replacements, and
@@ -868,16 +704,37 @@ impl StreamRewriter {
     }
 }
 
-/// The bytes after the token `kw` in `buf` (whose first byte is at absolute offset
-/// `origin`): what the fast paths read.
-fn after<'a>(buf: &'a [u8], origin: u64, kw: &Token) -> &'a [u8] {
-    buf.get((kw.end.saturating_sub(origin)) as usize..)
-        .unwrap_or(&[])
+/// Characters in `bytes` (UTF-8 lead bytes), for 1-based columns.
+fn columns(bytes: &[u8]) -> u64 {
+    bytes.iter().filter(|&&c| c & 0xC0 != 0x80).count() as u64
 }
 
-/// The bytes of `t` in `buf` (whose first byte is at absolute offset `origin`).
-fn tok_text<'a>(buf: &'a [u8], origin: u64, t: &Token) -> &'a [u8] {
-    let a = (t.start.saturating_sub(origin)) as usize;
-    let b = (t.end.saturating_sub(origin)) as usize;
-    buf.get(a..b).unwrap_or(&[])
+/// Whether the string token `text` (quotes included) ends with its closing quote (`""` is a
+/// quote inside it).
+fn string_closed(text: &[u8]) -> bool {
+    let mut i = 1;
+    while i < text.len() {
+        if text[i] == b'"' {
+            if text.get(i + 1) == Some(&b'"') {
+                i += 2;
+                continue;
+            }
+            return i + 1 == text.len();
+        }
+        i += 1;
+    }
+    false
+}
+
+/// A malformed framing or control line: at the failure, else at the line's first token.
+fn malformed_line(f: ParseFail, toks: &[Token], what: &str) -> RewriteError {
+    let (line, column) = match (f.line, toks.first()) {
+        (0, Some(t)) => (t.line, t.col),
+        _ => (f.line, f.col),
+    };
+    RewriteError {
+        line,
+        column,
+        kind: RewriteErrorKind::Malformed(format!("{what}{}", f.message)),
+    }
 }

@@ -5,7 +5,9 @@
 
 use crate::compensate::Compensator;
 
+use super::args::{expr, read_args, Arg};
 use super::axis_texts::AxisTexts;
+use super::classify::{classify, control_prefix, Class, Instruction};
 use super::error::{RewriteError, RewriteErrorKind};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{write_deg, Printed};
@@ -192,49 +194,313 @@ pub(crate) fn compensate_literal(
     Ok(())
 }
 
-/// A `MoveAbsJ … ;` statement (tokens from the keyword through the `;`).
+/// Optional arguments of `MoveAbsJ`, by the number of required arguments before them
+/// (ABB's RAPID reference: `MoveAbsJ [\Conc,] ToJointPos [\ID] [\NoEOffs], Speed [\V]|[\T],
+/// Zone [\Z] [\Inpos], Tool [\WObj] [\TLoad];`).
+const MOVEABSJ_OPTIONAL: [&[&str]; 5] = [
+    &["Conc"],
+    &["ID", "NoEOffs"],
+    &["V", "T"],
+    &["Z", "Inpos"],
+    &["WObj", "TLoad"],
+];
+
+/// A complete statement (tokens through its `;`): classified ([`classify`]), checked
+/// against its grammar, and planned. Only what passes here is emitted.
+pub(crate) fn plan_statement(
+    cur: &mut Cursor<'_>,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let policy = ctx.options.policy;
+    let Some(head) = cur.toks.first().copied() else {
+        return Ok(());
+    };
+    // Control flow before the statement (`IF b THEN`, compact `IF b`, `ENDFOR`): a
+    // finding; the statement after it is read and compensated as any other.
+    let end = cur.toks.len().saturating_sub(1);
+    if control_prefix(cur, end).map_err(|f| malformed(f, &head))? {
+        let w = word(cur, &head);
+        finding(
+            policy,
+            FindingKind::ControlFlow,
+            &head,
+            format!("`{w}` is control flow, which the streaming controller side does not run (flatten the program, e.g. with the OLP's inline-subprograms option)"),
+            &mut plan.events,
+        )?;
+        let from = cur.i;
+        if from >= end {
+            return Ok(());
+        }
+        let mut inner = Cursor {
+            toks: &cur.toks[from..],
+            i: 0,
+            text: cur.text,
+            origin: cur.origin,
+        };
+        return plan_statement(&mut inner, ctx, plan);
+    }
+    cur.i = 0;
+    let toks = cur.toks;
+    let first = head;
+    let body = &toks[..toks.len().saturating_sub(1)];
+    if body.is_empty() {
+        // An empty statement (`;`): nothing to run on either side.
+        return Ok(());
+    }
+    match classify(body, |t| cur.text_of(t)) {
+        Class::Declaration { type_at } => {
+            if is_word(cur, toks.get(type_at), "jointtarget") {
+                plan_declaration(cur, ctx, plan)
+            } else {
+                check_declaration(cur, type_at)
+            }
+        }
+        Class::MoveAbsJ => plan_moveabsj(cur, ctx, plan),
+        Class::Instruction(ins) => check_instruction(cur, ins),
+        Class::Assignment => plan_assignment(cur, ctx, plan),
+        class @ (Class::Motion | Class::Unrecognized) => {
+            let w = word(cur, &first);
+            if let Some(t) = body[1..].iter().find(|t| {
+                t.kind == TokKind::Ident && cur.text_of(t).eq_ignore_ascii_case(b"moveabsj")
+            }) {
+                return Err(malformed_at(
+                    t,
+                    format!("a MoveAbsJ inside {}: only a MoveAbsJ statement of its own is compensated (flatten the program, or is a `;` missing?)", cur.describe(Some(&first))),
+                ));
+            }
+            let (kind, message) = if class == Class::Motion {
+                (
+                    FindingKind::UncompensatedMotion,
+                    format!("`{w}` is a motion instruction whose target is not compensated (only MoveAbsJ is, for now)"),
+                )
+            } else {
+                (
+                    FindingKind::Unrecognized,
+                    format!("`{w}` is not a statement the daemon can check: a routine call or an unknown instruction could move the robot uncompensated (flatten the program into declarations, moves and the instructions of PROTOCOL.md §3)"),
+                )
+            };
+            finding(policy, kind, &first, message, &mut plan.events)
+        }
+    }
+}
+
+/// The statement's argument list from token `from` to its `;`.
+fn statement_args(cur: &mut Cursor<'_>, from: usize) -> Result<Vec<Arg>, RewriteError> {
+    let toks = cur.toks;
+    let end = toks.len().saturating_sub(1);
+    let first = toks.first().copied();
+    cur.i = from;
+    let mut args = Vec::new();
+    read_args(cur, end, None, &mut args).map_err(|f| match first {
+        Some(t) => malformed(f, &t),
+        None => RewriteError {
+            line: 1,
+            column: 1,
+            kind: RewriteErrorKind::Malformed(f.message),
+        },
+    })?;
+    Ok(args)
+}
+
+/// An instruction known not to move the robot: its arguments must read completely, in its
+/// number of required arguments.
+fn check_instruction(cur: &mut Cursor<'_>, ins: &Instruction) -> Result<(), RewriteError> {
+    let args = statement_args(cur, 1)?;
+    let n = args.iter().filter(|a| a.required()).count();
+    if n < ins.min_args || n > ins.max_args {
+        let want = if ins.min_args == ins.max_args {
+            format!("{}", ins.min_args)
+        } else {
+            format!("{} to {}", ins.min_args, ins.max_args)
+        };
+        let at = cur.toks[0];
+        return Err(malformed_at(
+            &at,
+            format!("{} takes {want} required argument(s), found {n}", ins.name),
+        ));
+    }
+    Ok(())
+}
+
+/// A declaration of a type other than `jointtarget`: `type name [{dims}] [:= value]`.
+fn check_declaration(cur: &mut Cursor<'_>, type_at: usize) -> Result<(), RewriteError> {
+    let toks = cur.toks;
+    let end = toks.len().saturating_sub(1);
+    let first = toks[0];
+    cur.i = type_at;
+    let m = |f: ParseFail| malformed(f, &first);
+    for what in ["the type of the declaration", "the name being declared"] {
+        match cur.peek() {
+            Some(t) if t.kind == TokKind::Ident && cur.i < end => {
+                cur.bump();
+            }
+            _ => return Err(m(cur.fail(what))),
+        }
+    }
+    if cur.peek().is_some_and(|t| t.is(b'{')) {
+        cur.bump();
+        loop {
+            expr(cur, end).map_err(m)?;
+            match cur.bump() {
+                Some(t) if t.is(b',') => {}
+                Some(t) if t.is(b'}') => break,
+                _ => return Err(m(cur.fail("`,` or `}` in the array size"))),
+            }
+        }
+    }
+    if cur.peek().is_some_and(|t| t.kind == TokKind::Assign) {
+        cur.bump();
+        expr(cur, end).map_err(m)?;
+    }
+    if cur.i != end {
+        return Err(m(cur.fail("`:=` or `;` in the declaration")));
+    }
+    Ok(())
+}
+
+/// `name [.component | {index}]… := value;`: the value must read; a jointtarget assigned
+/// at run time is noted (and is a finding if a MoveAbsJ already passed its declared value on).
+fn plan_assignment(
+    cur: &mut Cursor<'_>,
+    ctx: &mut Ctx<'_>,
+    plan: &mut Plan,
+) -> Result<(), RewriteError> {
+    let toks = cur.toks;
+    let end = toks.len().saturating_sub(1);
+    let at = toks[0];
+    let m = |f: ParseFail| malformed(f, &at);
+    cur.i = 1;
+    loop {
+        match cur.peek() {
+            Some(t) if t.kind == TokKind::Assign => {
+                cur.bump();
+                break;
+            }
+            Some(t) if t.is(b'.') => {
+                cur.bump();
+                match cur.peek() {
+                    Some(n) if n.kind == TokKind::Ident => {
+                        cur.bump();
+                    }
+                    _ => return Err(m(cur.fail("a component name after `.`"))),
+                }
+            }
+            Some(t) if t.is(b'{') => {
+                cur.bump();
+                loop {
+                    expr(cur, end).map_err(m)?;
+                    match cur.bump() {
+                        Some(t) if t.is(b',') => {}
+                        Some(t) if t.is(b'}') => break,
+                        _ => return Err(m(cur.fail("`,` or `}` in an index"))),
+                    }
+                }
+            }
+            _ => return Err(m(cur.fail("`:=` in an assignment"))),
+        }
+    }
+    expr(cur, end).map_err(m)?;
+    if cur.i != end {
+        return Err(m(
+            cur.fail("the end of the statement after the assigned value")
+        ));
+    }
+    let Some(e) = ctx.names.get_mut(cur.text_of(&at)) else {
+        return Ok(());
+    };
+    if e.storage == Storage::Param {
+        return Ok(());
+    }
+    e.assigned_line.get_or_insert(at.line);
+    let Some(used) = e.used_line else {
+        return Ok(());
+    };
+    let message = format!(
+        "`{}` is assigned at run time here, after the MoveAbsJ on line {used} used its declared value: that move may run with an uncompensated target",
+        e.display
+    );
+    finding(
+        ctx.options.policy,
+        FindingKind::RuntimeRecord,
+        &at,
+        message,
+        &mut plan.events,
+    )
+}
+
+/// `MoveAbsJ …;`: its argument list must be exactly a target, a speed, a zone and a tool,
+/// with the known optional arguments in their places; the target is then compensated or
+/// resolved.
 pub(crate) fn plan_moveabsj(
     cur: &mut Cursor<'_>,
     ctx: &mut Ctx<'_>,
     plan: &mut Plan,
 ) -> Result<(), RewriteError> {
     let toks = cur.toks;
-    let Some(kw) = cur.bump().copied() else {
-        return Ok(());
-    };
-    // Leading switches (`\Conc`), each with an optional comma after it.
-    while cur.peek().is_some_and(|t| t.is(b'\\')) {
-        cur.bump();
-        match cur.peek() {
-            Some(t) if t.kind == TokKind::Ident => {
-                cur.bump();
-            }
-            _ => return Err(malformed(cur.fail("a switch name after `\\`"), &kw)),
-        }
-        if cur.peek().is_some_and(|t| t.is(b',')) {
-            cur.bump();
-        }
-    }
-    // The first argument runs to the first `,`, `\` or `;` outside brackets.
-    let start = cur.i;
-    let mut depth = 0u32;
-    let mut end = start;
-    while let Some(t) = toks.get(end) {
-        match t.kind {
-            TokKind::Punct(b'[' | b'(' | b'{') => depth += 1,
-            TokKind::Punct(b']' | b')' | b'}') => depth = depth.saturating_sub(1),
-            TokKind::Punct(b',' | b'\\' | b';') if depth == 0 => break,
-            _ => {}
-        }
-        end += 1;
-    }
-    let arg = &toks[start..end];
-    let Some(first) = arg.first().copied() else {
+    let kw = toks[0];
+    if toks.get(1).is_some_and(|t| t.is(b',') || t.is(b';')) {
         return Err(malformed_at(
             &kw,
             "MoveAbsJ has no target as its first argument".to_string(),
         ));
+    }
+    let args = statement_args(cur, 1)?;
+    let mut required = 0usize;
+    for a in &args {
+        match a.name {
+            None => required += 1,
+            Some(n) => {
+                let name = cur.text_of(&toks[n]);
+                let allowed = MOVEABSJ_OPTIONAL.get(required).is_some_and(|names| {
+                    names
+                        .iter()
+                        .any(|k| name.eq_ignore_ascii_case(k.as_bytes()))
+                });
+                if !allowed {
+                    return Err(malformed_at(
+                        &toks[n],
+                        format!(
+                            "`\\{}` is not an optional argument of MoveAbsJ at this place",
+                            String::from_utf8_lossy(name)
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    if required != 4 {
+        return Err(malformed_at(
+            &kw,
+            format!(
+                "MoveAbsJ takes a target, a speed, a zone and a tool: found {required} argument(s)"
+            ),
+        ));
+    }
+    let mut positional = args.iter().filter(|a| a.required());
+    let Some(target) = positional.next().copied() else {
+        return Err(malformed_at(&kw, "MoveAbsJ has no target".to_string()));
     };
+    // Any other argument shaped like a jointtarget is a second target.
+    for a in args
+        .iter()
+        .filter(|a| a.start < a.end && a.start != target.start)
+    {
+        let mut sub = Cursor {
+            toks: &toks[a.start..a.end],
+            i: 0,
+            text: cur.text,
+            origin: cur.origin,
+        };
+        if parse_literal(&mut sub).is_ok() && sub.peek().is_none() {
+            return Err(malformed_at(
+                &toks[a.start],
+                "a second jointtarget in one MoveAbsJ".to_string(),
+            ));
+        }
+    }
+    let arg = &toks[target.start..target.end];
+    let first = arg[0];
     let policy = ctx.options.policy;
     match first.kind {
         TokKind::Punct(b'[') => {
@@ -503,8 +769,15 @@ pub(crate) fn plan_declaration(
                     compensate_literal(cur, &lit, Some(shown), true, ctx, plan)?;
                 }
                 literal = true;
+            } else {
+                // Any other value (`CJointT()`, another name) is computed: no literal to
+                // rewrite, but it must read as a value.
+                let end = cur.toks.len().saturating_sub(1);
+                expr(cur, end).map_err(|f| malformed(f, &first))?;
+                if cur.i != end {
+                    return Err(malformed(cur.fail("`;` after the value"), &first));
+                }
             }
-            // Any other value (`CJointT()`, another name) is computed: no literal to rewrite.
         }
         _ => {
             return Err(malformed(

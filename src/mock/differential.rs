@@ -1,0 +1,294 @@
+//! The differential check of the two readers of a stream: the daemon's
+//! ([`StreamRewriter`], which decides what is forwarded) and the controller side's
+//! ([`Interpreter`], which decides what is executed). A program goes through the rewriter
+//! as `abscomp serve` forwards it (up to a refusal, then nothing more), and what was
+//! forwarded goes into the interpreter. The invariant: **every move the interpreter
+//! executes is a target the rewriter compensated** (the daemon writes an audit record for
+//! every compensated target before it forwards the statement), or the rewriter refused
+//! before it. The fuzz target `fuzz/fuzz_targets/differential.rs` and the proptest of
+//! `tests/fail_closed.rs` drive it; [`program_from_choices`] builds programs from RAPID
+//! vocabulary (framing lines with stray brackets, `%` lines, declarations, moves with and
+//! without `;`, strings, comments, control flow).
+
+use crate::compensate::Compensator;
+use crate::rapid::{Event, RewriteError, RewriteOptions, StreamRewriter};
+
+use super::interpreter::{Action, Interpreter};
+
+/// What one run of a program through both readers gave.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The bytes the daemon forwarded.
+    pub forwarded: Vec<u8>,
+    /// The joints of every move the controller side executed, degrees.
+    pub moves_deg: Vec<[f64; 6]>,
+    /// Targets the daemon compensated.
+    pub compensated: usize,
+    /// Findings the daemon reported (policy `warn`).
+    pub findings: usize,
+    /// The daemon's refusal, if it refused.
+    pub refused: Option<RewriteError>,
+    /// Whether the controller side stopped with an error.
+    pub controller_error: bool,
+}
+
+/// A move the controller side executed that the daemon did not compensate.
+#[derive(Clone, Debug)]
+pub struct Violation {
+    /// 1-based count of the move on the controller side.
+    pub n: u64,
+    /// Its line on the controller side.
+    pub line: u64,
+    /// Its joints, degrees.
+    pub q_deg: [f64; 6],
+    /// What the daemon forwarded.
+    pub forwarded: Vec<u8>,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "move {} (line {}) to {:?} was executed but never compensated; forwarded:\n{}",
+            self.n,
+            self.line,
+            self.q_deg,
+            String::from_utf8_lossy(&self.forwarded)
+        )
+    }
+}
+
+/// Runs `program` through the rewriter in chunks of `chunk` bytes, then what it forwarded
+/// through the interpreter of a robot with `limits_deg`, and checks the invariant.
+pub fn check(
+    program: &[u8],
+    comp: &Compensator,
+    options: RewriteOptions,
+    chunk: usize,
+    limits_deg: [(f64, f64); 6],
+) -> Result<Outcome, Box<Violation>> {
+    let mut rw = StreamRewriter::new(options);
+    let mut forwarded = Vec::new();
+    let mut events = Vec::new();
+    let mut refused = None;
+    for part in program.chunks(chunk.max(1)) {
+        if let Err(e) = rw.feed(part, comp, &mut forwarded, &mut events) {
+            refused = Some(e);
+            break;
+        }
+    }
+    if refused.is_none() {
+        if let Err(e) = rw.finish(comp, &mut forwarded, &mut events) {
+            refused = Some(e);
+        }
+    }
+    // The compensated joint values, as printed (what the controller side reads).
+    let mut compensated: Vec<[f64; 6]> = Vec::new();
+    let mut findings = 0;
+    for e in &events {
+        match e {
+            Event::Rewritten(c) => {
+                let mut q = [f64::NAN; 6];
+                for (k, t) in c.new_rax.iter().enumerate().take(6) {
+                    q[k] = t.parse().unwrap_or(f64::NAN);
+                }
+                compensated.push(q);
+            }
+            Event::Finding(_) => findings += 1,
+        }
+    }
+    let mut it = Interpreter::new(limits_deg);
+    let mut actions = Vec::new();
+    for part in forwarded.chunks(chunk.max(1)) {
+        it.push(part, &mut actions);
+    }
+    it.finish(&mut actions);
+    let mut moves_deg = Vec::new();
+    let mut controller_error = false;
+    for a in actions {
+        match a {
+            Action::Move { n, line, q_deg } => {
+                let known = compensated.iter().any(|c| {
+                    c.iter()
+                        .zip(&q_deg)
+                        .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(1.0))
+                });
+                if !known {
+                    return Err(Box::new(Violation {
+                        n,
+                        line,
+                        q_deg,
+                        forwarded,
+                    }));
+                }
+                moves_deg.push(q_deg);
+            }
+            Action::Error { .. } => controller_error = true,
+        }
+    }
+    Ok(Outcome {
+        forwarded,
+        moves_deg,
+        compensated: compensated.len(),
+        findings,
+        refused,
+        controller_error,
+    })
+}
+
+/// Pieces of RAPID a generated program is made of: well-formed and broken framing lines,
+/// `%` lines, declarations, moves with and without `;`, strings, comments, control flow,
+/// stray brackets and line ends. Each literal has joints of its own.
+pub const VOCABULARY: &[&str] = &[
+    "MODULE M\n",
+    "MODULE M{\n",
+    "MODULE M(SYSMODULE)\n",
+    "ENDMODULE\n",
+    "PROC main()\n",
+    "PROC main(\n",
+    "PROC j{\n",
+    "LOCAL PROC p(jointtarget jp)\n",
+    "ENDPROC\n",
+    "ENDPROC (\n",
+    "%%%\n",
+    "  VERSION:1 [\n",
+    "%(\n",
+    "%\"aux\"%;\n",
+    "\u{feff}",
+    "CONST;\n",
+    "PROC(\n",
+    "CONST jointtarget j := [[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\n",
+    "VAR jointtarget k := [[5,-5,5,5,5,5],[9E9,9E9,9E9,9E9,9E9,9E9]];\n",
+    "PERS jointtarget p := [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]];\n",
+    "CONST jointtarget a{2} := [[[2,3,4,5,6,7],[9E9,9E9,9E9,9E9,9E9,9E9]],[[3,4,5,6,7,8],[9E9,9E9,9E9,9E9,9E9,9E9]]];\n",
+    "CONST speeddata vF := [1000,500,5000,1000];\n",
+    "VAR num n := 1;\n",
+    "CONST jointtarget j := [[9,19,29,1,39,1],",
+    "MoveAbsJ [[11,21,31,1,41,1],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "MoveAbsJ [[12,22,32,2,42,2],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0\n",
+    "MoveAbsJ j, v100, fine, tool0;\n",
+    "MoveAbsJ k, v100, z10, tool0\n",
+    "MoveAbsJ a{1}, v100, z10, tool0;\n",
+    "MoveAbsJ p\\NoEOffs, v100, z10, tool0;\n",
+    "MoveAbsJ \\Conc, [[13,23,33,3,43,3],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, z10, tool0;\n",
+    "MoveAbsJ [[14,24,34,4,44,4],[9E9,9E9,9E9,9E9,9E9,9E9]] [[15,25,35,5,45,5],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "moveabsj [[16,26,36,6,46,6],\n  [9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "MoveAbsJ[[8,6,2,2,3,2],[9,9,9,9,9,9]],;\n",
+    "MoveAbsJ [[17,27,37,7,47,7],[1e400,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "MoveL p10, v100, z10, tool0;\n",
+    "MoveJ [[600,0,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, z10, tool0;\n",
+    "IF b THEN\n",
+    "IF b\n",
+    "ENDIF\n",
+    "IF b MoveAbsJ [[18,28,38,8,48,8],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "WaitTime 1;\n",
+    "WaitTime 1\n",
+    "TPWrite \"MoveAbsJ [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]];\";\n",
+    "TPWrite \"a;\n",
+    "! MoveAbsJ [[19,29,39,9,49,9],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n",
+    "foo;\n",
+    "j := [[20,30,40,10,50,10],[9E9,9E9,9E9,9E9,9E9,9E9]];\n",
+    "MoveAbsJ",
+    " [[21,31,41,11,51,11],[9E9,9E9,9E9,9E9,9E9,9E9]]",
+    ", v100, fine, tool0",
+    "LOCAL ",
+    "ENDPROC",
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ";",
+    "\"",
+    "!",
+    "%",
+    "\n",
+    "\r\n",
+    " ",
+    "\t",
+    "\x0b",
+];
+
+/// A program from choices: each byte picks a piece of [`VOCABULARY`].
+pub fn program_from_choices(choices: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    for &c in choices {
+        let piece = VOCABULARY[usize::from(c) % VOCABULARY.len()];
+        out.extend_from_slice(piece.as_bytes());
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compensate::Settings;
+    use crate::config::ParamFile;
+    use crate::kinematics::RobotModel;
+    use crate::rapid::Policy;
+
+    fn comp() -> Compensator {
+        Compensator::new(
+            &RobotModel::irb120(),
+            &ParamFile::paper_table_ii(),
+            Settings::default(),
+        )
+    }
+
+    #[test]
+    fn a_compensated_program_passes_and_a_raw_move_is_caught() {
+        let program = b"MODULE M\nCONST jointtarget j := [[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nPROC main()\nMoveAbsJ j, v100, fine, tool0;\nMoveAbsJ [[11,21,31,1,41,1],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\nENDPROC\nENDMODULE\n";
+        let limits = RobotModel::irb120().limits_deg;
+        let out = check(program, &comp(), RewriteOptions::default(), 7, limits).unwrap();
+        assert_eq!(out.moves_deg.len(), 2);
+        assert_eq!(out.compensated, 2);
+        assert!(out.refused.is_none());
+        // The check itself can fail: a compensator that changes nothing, read against
+        // the values of another one, is a raw move.
+        let zero = Compensator::new(
+            &RobotModel::irb120(),
+            &ParamFile::from_parts(crate::kinematics::ErrorParams::zero(), [0.0; 3]),
+            Settings::default(),
+        );
+        let raw = check(program, &zero, RewriteOptions::default(), 7, limits).unwrap();
+        let mut it = Interpreter::new(limits);
+        let mut actions = Vec::new();
+        it.push(program, &mut actions);
+        it.finish(&mut actions);
+        let raw_moves: Vec<[f64; 6]> = actions
+            .iter()
+            .filter_map(|a| match a {
+                Action::Move { q_deg, .. } => Some(*q_deg),
+                Action::Error { .. } => None,
+            })
+            .collect();
+        assert_eq!(
+            raw.moves_deg, raw_moves,
+            "zero errors: the moves are the raw ones"
+        );
+        assert_ne!(out.moves_deg, raw_moves, "Table II moves them");
+    }
+
+    #[test]
+    fn the_vocabulary_builds_programs_under_both_policies() {
+        let limits = RobotModel::irb120().limits_deg;
+        let c = comp();
+        let mut seen_moves = 0;
+        for seed in 0u8..40 {
+            let choices: Vec<u8> = (0..60u8)
+                .map(|i| i.wrapping_mul(seed).wrapping_add(seed / 3))
+                .collect();
+            let program = program_from_choices(&choices);
+            for policy in [Policy::Reject, Policy::Warn] {
+                let o = RewriteOptions {
+                    policy,
+                    ..RewriteOptions::default()
+                };
+                let out = check(&program, &c, o, 5, limits).unwrap_or_else(|v| panic!("{v}"));
+                seen_moves += out.moves_deg.len();
+            }
+        }
+        assert!(seen_moves > 0);
+    }
+}

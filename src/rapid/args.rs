@@ -1,0 +1,295 @@
+//! The argument grammar of a RAPID statement, read from its tokens: expressions, argument
+//! lists of instructions and calls, the way RAPID writes them (ABB's RAPID kernel manual,
+//! "Procedure call"). A statement is forwarded only if it reads completely by this grammar,
+//! so two statements run together by a missing `;` are caught here: after `tool0` comes a
+//! `,`, a `\` or the end, never the next instruction's name.
+//!
+//! ```text
+//! args     = [ item { [","] optional | "," required } ]   ; the first item may be either,
+//!                                                        ; and the first required one
+//!                                                        ; needs no "," after optionals
+//! optional = "\" name [ ":=" expr ]
+//! required = expr
+//! expr     = unary { binop unary }
+//! unary    = [ "-" | "+" | NOT ] primary
+//! primary  = number | string | "(" expr ")" | "[" expr { "," expr } "]"
+//!          | name { "{" expr { "," expr } "}" | "." name | "(" args ")" }
+//! binop    = "+" | "-" | "*" | "/" | "<" | ">" | "=" | "<>" | "<=" | ">="
+//!          | DIV | MOD | AND | OR | XOR
+//! ```
+//!
+//! A name that is an instruction (`MoveAbsJ`, `WaitTime`, …) or a keyword of control flow
+//! is no operand: it means two statements without a `;` between them.
+
+use super::classify::is_reserved_word;
+use super::jointtarget::{Cursor, ParseFail};
+use super::lexer::{TokKind, Token};
+
+/// One argument of an instruction or a call: token indices into the statement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Arg {
+    /// For an optional argument (`\ID:=3`, `\Conc`), the index of its name token.
+    pub name: Option<usize>,
+    /// First token of its value (for an optional argument without `:=`, `start == end`).
+    pub start: usize,
+    /// One past its last token.
+    pub end: usize,
+}
+
+impl Arg {
+    /// Whether this is a required (positional) argument.
+    pub fn required(&self) -> bool {
+        self.name.is_none()
+    }
+}
+
+/// Reads an argument list from `cur.i` up to token index `end` (exclusive, e.g. the `;`)
+/// or, with `close = Some(b')')`, up to that closing bracket (left unread). Appends to
+/// `out`; leaves `cur.i` after the last argument.
+pub(crate) fn read_args(
+    cur: &mut Cursor<'_>,
+    end: usize,
+    close: Option<u8>,
+    out: &mut Vec<Arg>,
+) -> Result<(), ParseFail> {
+    let at_end = |cur: &Cursor<'_>| {
+        cur.i >= end || close.is_some_and(|c| cur.peek().is_some_and(|t| t.is(c)))
+    };
+    if at_end(cur) {
+        return Ok(());
+    }
+    // Before the first required argument, optional ones need no comma after them
+    // (`MoveAbsJ \Conc [[…]], …` as the controller side reads it too).
+    let mut first = true;
+    let mut comma = false;
+    loop {
+        if cur.peek().is_some_and(|t| t.is(b'\\')) {
+            cur.bump();
+            let name = match cur.peek() {
+                Some(t) if t.kind == TokKind::Ident => cur.i,
+                _ => return Err(cur.fail("the name of an optional argument after `\\`")),
+            };
+            cur.bump();
+            let start = cur.i;
+            if cur.peek().is_some_and(|t| t.kind == TokKind::Assign) {
+                cur.bump();
+                let s = cur.i;
+                expr(cur, end)?;
+                out.push(Arg {
+                    name: Some(name),
+                    start: s,
+                    end: cur.i,
+                });
+            } else {
+                out.push(Arg {
+                    name: Some(name),
+                    start,
+                    end: start,
+                });
+            }
+        } else {
+            if !first && !comma && out.iter().any(Arg::required) {
+                return Err(cur.fail("`,` before the next argument"));
+            }
+            let start = cur.i;
+            expr(cur, end)?;
+            out.push(Arg {
+                name: None,
+                start,
+                end: cur.i,
+            });
+        }
+        first = false;
+        comma = false;
+        if at_end(cur) {
+            return Ok(());
+        }
+        match cur.peek() {
+            Some(t) if t.is(b',') => {
+                cur.bump();
+                comma = true;
+                if at_end(cur) {
+                    return Err(cur.fail("an argument after `,`"));
+                }
+            }
+            Some(t) if t.is(b'\\') => {}
+            // Only optional arguments so far: the first required one may follow directly.
+            Some(_) if !out.iter().any(Arg::required) => {}
+            _ => {
+                return Err(cur.fail(match close {
+                    Some(_) => "`,` or `)` after an argument",
+                    None => "`,` or the end of the statement after an argument",
+                }))
+            }
+        }
+    }
+}
+
+/// Reads one expression from `cur.i` (not past token index `end`).
+pub(crate) fn expr(cur: &mut Cursor<'_>, end: usize) -> Result<(), ParseFail> {
+    loop {
+        unary(cur, end)?;
+        if !binop(cur, end) {
+            return Ok(());
+        }
+    }
+}
+
+/// Takes a binary operator if one is next.
+fn binop(cur: &mut Cursor<'_>, end: usize) -> bool {
+    if cur.i >= end {
+        return false;
+    }
+    let Some(t) = cur.peek() else {
+        return false;
+    };
+    match t.kind {
+        TokKind::Punct(b'+' | b'-' | b'*' | b'/' | b'=') => {
+            cur.bump();
+            true
+        }
+        TokKind::Punct(c @ (b'<' | b'>')) => {
+            cur.bump();
+            // `<>`, `<=`, `>=` are two tokens.
+            if cur.i < end
+                && cur
+                    .peek()
+                    .is_some_and(|n| n.is(b'=') || (c == b'<' && n.is(b'>')))
+            {
+                cur.bump();
+            }
+            true
+        }
+        TokKind::Ident => {
+            let w = cur.text_of(t);
+            let is = |k: &[u8]| w.eq_ignore_ascii_case(k);
+            if is(b"div") || is(b"mod") || is(b"and") || is(b"or") || is(b"xor") {
+                cur.bump();
+                true
+            } else {
+                false
+            }
+        }
+        _ => false,
+    }
+}
+
+fn unary(cur: &mut Cursor<'_>, end: usize) -> Result<(), ParseFail> {
+    if cur.i < end {
+        if let Some(t) = cur.peek() {
+            if t.is(b'-') || t.is(b'+') || is_word(cur, t, b"not") {
+                cur.bump();
+            }
+        }
+    }
+    primary(cur, end)
+}
+
+fn is_word(cur: &Cursor<'_>, t: &Token, w: &[u8]) -> bool {
+    t.kind == TokKind::Ident && cur.text_of(t).eq_ignore_ascii_case(w)
+}
+
+fn primary(cur: &mut Cursor<'_>, end: usize) -> Result<(), ParseFail> {
+    let t = match cur.peek() {
+        Some(t) if cur.i < end => *t,
+        _ => return Err(cur.fail("a value")),
+    };
+    match t.kind {
+        TokKind::Number { ok: true } => {
+            cur.bump();
+            Ok(())
+        }
+        TokKind::Number { ok: false } => Err(ParseFail {
+            line: t.line,
+            col: t.col,
+            message: format!("{} is not a complete number", cur.describe(Some(&t))),
+        }),
+        TokKind::Str => {
+            cur.bump();
+            Ok(())
+        }
+        TokKind::Punct(b'(') => {
+            cur.bump();
+            expr(cur, end)?;
+            close(cur, end, b')', "`)`")
+        }
+        TokKind::Punct(b'[') => {
+            cur.bump();
+            list(cur, end, b']', "`,` or `]` in an aggregate")
+        }
+        TokKind::Ident => {
+            if is_reserved_word(cur.text_of(&t)) {
+                return Err(ParseFail {
+                    line: t.line,
+                    col: t.col,
+                    message: format!(
+                        "{} cannot stand inside another statement: is a `;` missing before it?",
+                        cur.describe(Some(&t))
+                    ),
+                });
+            }
+            cur.bump();
+            postfix(cur, end)
+        }
+        _ => Err(cur.fail("a value")),
+    }
+}
+
+/// Indices `{…}`, components `.name` and call arguments `(…)` after a name.
+fn postfix(cur: &mut Cursor<'_>, end: usize) -> Result<(), ParseFail> {
+    while cur.i < end {
+        let Some(t) = cur.peek() else {
+            return Ok(());
+        };
+        match t.kind {
+            TokKind::Punct(b'{') => {
+                cur.bump();
+                list(cur, end, b'}', "`,` or `}` in an index")?;
+            }
+            TokKind::Punct(b'.') => {
+                cur.bump();
+                match cur.peek() {
+                    Some(n) if cur.i < end && n.kind == TokKind::Ident => {
+                        cur.bump();
+                    }
+                    _ => return Err(cur.fail("a component name after `.`")),
+                }
+            }
+            TokKind::Punct(b'(') => {
+                cur.bump();
+                let mut args = Vec::new();
+                read_args(cur, end, Some(b')'), &mut args)?;
+                close(cur, end, b')', "`)` closing the call")?;
+            }
+            _ => return Ok(()),
+        }
+    }
+    Ok(())
+}
+
+/// `expr { "," expr } close`, the opening bracket already read.
+fn list(cur: &mut Cursor<'_>, end: usize, closing: u8, expected: &str) -> Result<(), ParseFail> {
+    loop {
+        expr(cur, end)?;
+        match cur.peek() {
+            Some(t) if cur.i < end && t.is(b',') => {
+                cur.bump();
+            }
+            Some(t) if cur.i < end && t.is(closing) => {
+                cur.bump();
+                return Ok(());
+            }
+            _ => return Err(cur.fail(expected)),
+        }
+    }
+}
+
+fn close(cur: &mut Cursor<'_>, end: usize, b: u8, expected: &str) -> Result<(), ParseFail> {
+    match cur.peek() {
+        Some(t) if cur.i < end && t.is(b) => {
+            cur.bump();
+            Ok(())
+        }
+        _ => Err(cur.fail(expected)),
+    }
+}
