@@ -9,7 +9,10 @@ use abscomp::identify::identifiability::DEFAULT_RANK_TOLERANCE;
 use abscomp::identify::outliers::{OutlierPolicy, DEFAULT_OUTLIER_K};
 use abscomp::identify::output::{now_rfc3339, write_atomic, write_param_file};
 use abscomp::identify::pipeline::DEFAULT_MAX_TOOL_SHIFT_MM;
-use abscomp::identify::{identify, report, validate, IdentifyOptions, MeasurementSet, Provenance};
+use abscomp::identify::{
+    holdout, identify, report, validate, Holdout, IdentifyOptions, MeasurementSet, Provenance,
+    Trained,
+};
 use abscomp::kinematics::RobotModel;
 
 use super::io::load_robot;
@@ -33,6 +36,16 @@ pub struct Args {
     /// A second measurement set to report errors before and after compensation on.
     #[arg(long)]
     validate: Option<PathBuf>,
+    /// Also validate on rows of --measurements held out of the fit, each part predicted by
+    /// a fit of the other rows with the same options (the parameter file is still the fit
+    /// of all rows). `blocks:K`: K contiguous blocks in measurement order, each held out in
+    /// turn (blocked cross-validation); reports each block's RMS and their mean. `every:N`:
+    /// rows 1, N+1, 2N+1, … held out once. every:N flatters a fit when the residuals drift
+    /// (the report says so): each held row's neighbours in measurement order stay in the
+    /// fit, so a fit flexible enough to learn the drift from them looks better than it will
+    /// do in another session. Prefer blocks:K.
+    #[arg(long, value_name = "blocks:K|every:N")]
+    holdout: Option<Holdout>,
     /// Where to write the identified parameter file (only when identification succeeds).
     #[arg(long)]
     out: PathBuf,
@@ -118,7 +131,20 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Some(v) => Some(validate(&robot, &id, v).context("validation")?),
         None => None,
     };
+    // The hold-out uses the rows the final fit used: outliers it left out stay out.
+    let held_out = match args.holdout {
+        Some(scheme) => Some(
+            holdout(&robot, &id.used_rows(&set), scheme, |train| {
+                identify(&robot, train, &opts).map(|t| Trained::from(&t))
+            })
+            .context("hold-out validation")?,
+        ),
+        None => None,
+    };
     print!("{}", report::text(&id, validation.as_ref()));
+    if let Some(h) = &held_out {
+        print!("{}", report::holdout_text(h, id.kind, id.drift.warning));
+    }
     if let Some(plot) = &args.plot {
         let (title, before, after) = match &validation {
             Some(v) => (
@@ -140,7 +166,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         input_sha256: Some(sha),
         created_utc: Some(now_rfc3339()),
     };
-    write_param_file(&args.out, &id.param_file(&robot, &provenance))?;
+    let mut params = id.param_file(&robot, &provenance);
+    if let (Some(h), Some(meta)) = (&held_out, params.identification.as_mut()) {
+        h.record(meta);
+    }
+    write_param_file(&args.out, &params)?;
     println!("parameter file written to {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -80,6 +80,29 @@ pub struct Identification {
     /// Free text.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
+    /// Lag-1 autocorrelation of the fit residuals in measurement order (about 0 for
+    /// independent noise, near 1 for a drift).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_lag1: Option<f64>,
+    /// Share (0–1) of the residuals' mean square that a moving average in measurement
+    /// order explains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_share: Option<f64>,
+    /// RMS of the residuals' part that follows the measurement order, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_rms_mm: Option<f64>,
+    /// Neighbours of that moving average, rows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_window_rows: Option<u64>,
+    /// Whether the report warned that the residuals drift.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_warning: Option<bool>,
+    /// The hold-out validation run with the identification (`blocks:K`, `every:N`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<String>,
+    /// Mean over the held-out parts of their RMS error after identification, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_rms_mm: Option<f64>,
 }
 
 /// The fixed point and length offset of a draw-wire identification: the predicted length

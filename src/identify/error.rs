@@ -105,6 +105,14 @@ pub enum IdentifyError {
     /// The noise cannot be estimated (no redundant rows).
     #[error("cannot estimate the measurement noise: no redundant residual rows")]
     NoUncertainty,
+    /// A hold-out scheme asks for more parts than the rows can fill.
+    #[error("--holdout {scheme} needs at least two rows per held-out part and as many to fit; the set has {poses} poses")]
+    HoldoutTooFine {
+        /// The scheme, as given.
+        scheme: String,
+        /// Poses in the set.
+        poses: usize,
+    },
     /// The validation set is of another kind.
     #[error("the validation file holds {found}, the identification used {expected}")]
     KindMismatch {

@@ -13,7 +13,9 @@
 //! - [`uncertainty`]: noise estimate, standard deviations, correlated pairs.
 //! - [`outliers`]: the robust (MAD) outlier rule.
 //! - [`pipeline`]: [`identify`], everything above in order, and the parameter file it makes.
+//! - [`drift`]: whether the residuals follow the measurement order (drift, not robot error).
 //! - [`validate`]: errors on a second measurement set before and after compensation.
+//! - [`holdout`]: validation on rows held out of the fit: contiguous blocks, or every N-th.
 //! - [`tool_offset`]: the tool offset from joint-5 rotations (paper, equation 16).
 //! - [`plan`]: which poses to measure (greedy exchange maximising O1 or O4).
 //! - [`simulate`]: synthetic measurements from a true model.
@@ -21,7 +23,9 @@
 //! - [`output`]: writing the parameter file atomically; the RFC 3339 date.
 //! - [`error`]: why an identification is refused.
 
+pub mod drift;
 pub mod error;
+pub mod holdout;
 pub mod identifiability;
 pub mod measurements;
 pub mod model;
@@ -36,7 +40,9 @@ pub mod tool_offset;
 pub mod uncertainty;
 pub mod validate;
 
+pub use drift::Drift;
 pub use error::IdentifyError;
+pub use holdout::{holdout, HeldPart, Holdout, HoldoutReport, Trained};
 pub use measurements::{Kind, Measurement, MeasurementError, MeasurementSet, Observed};
-pub use pipeline::{identify, Identified, IdentifyOptions, Provenance};
+pub use pipeline::{identify, nominal_unknowns, Identified, IdentifyOptions, Provenance};
 pub use validate::{validate, ErrorStats, Validation};

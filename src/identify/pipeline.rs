@@ -11,6 +11,8 @@
 //! 4. Scan the residuals of every row for outliers; refuse, or refit without them.
 //! 5. Estimate the noise and the parameters' deviations; refuse a tool that moved from its
 //!    prior or an implausibly large error.
+//! 6. Look at the final residuals in measurement order ([`super::drift`]) and warn when
+//!    they drift.
 //!
 //! **Points cannot separate the tool's z from Δd_6, nor its rotation about z6 from Δθ_6.**
 //! No method recovers those from points: give the tool (measured with
@@ -20,6 +22,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
+use super::drift::{diagnose, Drift};
 use super::error::IdentifyError;
 use super::identifiability::{analyse, Identifiability, DEFAULT_RANK_TOLERANCE};
 use super::measurements::{Kind, MeasurementSet};
@@ -141,6 +144,8 @@ pub struct Identified {
     pub fit_after_mm: Vec<f64>,
     /// Residual evaluations of the final solve.
     pub evaluations: usize,
+    /// The final residuals in measurement order: do they drift?
+    pub drift: Drift,
     /// What the engineer should know before trusting the file.
     pub warnings: Vec<String>,
 }
@@ -221,6 +226,9 @@ pub fn identify(
 
     let x = fit.x.clone();
     let tool_mm = tool_of(&x);
+    let used = set.filtered(|i| !excluded.contains(&i));
+    let q_used: Vec<[f64; 6]> = used.rows.iter().map(|m| m.q_deg).collect();
+    let drift = diagnose(&fit.residuals, per_pose, &q_used);
     let uncertainty = estimate(
         &fit.jacobian,
         &fit.basis,
@@ -306,6 +314,9 @@ pub fn identify(
             flagged.len()
         ));
     }
+    if let Some(w) = drift.warning_text() {
+        warnings.push(w);
+    }
     Ok(Identified {
         kind,
         names,
@@ -326,6 +337,7 @@ pub fn identify(
         fit_before_mm,
         fit_after_mm,
         evaluations: fit.evaluations,
+        drift,
         warnings,
         analysis: fit.analysis,
         x,
@@ -352,6 +364,17 @@ fn weights(kind: Kind, free_tool: bool) -> DVector<f64> {
         }
     }
     w
+}
+
+/// The nominal model's unknowns for `set`: zero errors, the tool `tool_mm`, and for
+/// distances the anchor and length offset fitted to that model. It is the start point of
+/// [`identify`], its "before" baseline, and the plainest plausible fit of a data set.
+pub fn nominal_unknowns(
+    robot: &RobotModel,
+    set: &MeasurementSet,
+    tool_mm: [f64; 3],
+) -> Result<DVector<f64>, IdentifyError> {
+    start_point(&MeasurementModel::new(robot, set), tool_mm)
 }
 
 /// Nominal errors, the tool prior, and for distances the anchor fitted to that model.
@@ -564,6 +587,26 @@ impl Identified {
         self.analysis.labels(&self.names)
     }
 
+    /// The unknowns of the "before" baseline: zero errors, the tool prior, and for
+    /// distances the anchor fitted to the nominal model.
+    pub fn nominal_x(&self) -> DVector<f64> {
+        unknowns(
+            &ErrorParams::zero(),
+            self.tool_prior_mm,
+            self.nominal_anchor
+                .map(|a| ([a.x_mm, a.y_mm, a.z_mm], a.length_offset_mm)),
+        )
+    }
+
+    /// The rows of `set` (the identified set) that the final fit used: all but the
+    /// outliers it left out.
+    pub fn used_rows(&self, set: &MeasurementSet) -> MeasurementSet {
+        if !self.outliers_removed {
+            return set.clone();
+        }
+        set.filtered(|i| !self.flagged.iter().any(|f| f.index == i))
+    }
+
     /// The parameter file, with the metadata of how it was made.
     pub fn param_file(&self, robot: &RobotModel, provenance: &Provenance) -> ParamFile {
         let mut p = ParamFile::from_parts(self.errors, self.tool_mm);
@@ -600,6 +643,13 @@ impl Identified {
             tool_mode: Some(if self.free_tool { "free" } else { "prior" }.to_string()),
             unidentifiable: Some(self.unidentifiable()),
             notes: (!notes.is_empty()).then(|| notes.join("; ")),
+            drift_lag1: Some(self.drift.lag1),
+            drift_share: Some(self.drift.share),
+            drift_rms_mm: Some(self.drift.drift_rms_mm),
+            drift_window_rows: Some(self.drift.window_rows as u64),
+            drift_warning: Some(self.drift.warning),
+            holdout: None,
+            holdout_rms_mm: None,
         });
         p
     }

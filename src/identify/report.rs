@@ -3,6 +3,8 @@
 
 use std::fmt::Write;
 
+use super::drift::{Drift, DRIFT_LAG1_LIMIT, DRIFT_MIN_ROWS};
+use super::holdout::{Holdout, HoldoutReport};
 use super::measurements::Kind;
 use super::model::{is_angle, ANCHOR};
 use super::pipeline::Identified;
@@ -127,6 +129,8 @@ fn write_report(
         }
     }
 
+    drift_section(s, &id.drift)?;
+
     writeln!(
         s,
         "\nfit data: per-pose error before (nominal) and after (identified model)"
@@ -166,6 +170,128 @@ fn write_report(
         for w in &id.warnings {
             writeln!(s, "  ! {w}")?;
         }
+    }
+    Ok(())
+}
+
+fn drift_section(s: &mut String, d: &Drift) -> std::fmt::Result {
+    writeln!(
+        s,
+        "\nresiduals in measurement order ({} rows, in the file's order)",
+        d.rows
+    )?;
+    writeln!(
+        s,
+        "  lag-1 autocorrelation {:+.3} (about 0 for independent noise; warning at {DRIFT_LAG1_LIMIT} from {DRIFT_MIN_ROWS} rows)",
+        d.lag1
+    )?;
+    writeln!(
+        s,
+        "  the mean of the {} neighbouring rows explains {:.0} % of the mean square: drift {:.4} mm RMS of {:.4} mm, {:.4} mm left",
+        d.window_rows,
+        100.0 * d.share,
+        d.drift_rms_mm,
+        d.residual_rms_mm,
+        d.remaining_rms_mm
+    )?;
+    if d.neighbour_correlation.is_finite() {
+        writeln!(
+            s,
+            "  nearest configurations measured at other times (median {:.1}° away): correlation {:+.3}",
+            d.neighbour_median_deg, d.neighbour_correlation
+        )?;
+    }
+    writeln!(
+        s,
+        "  {}",
+        if d.warning {
+            "DRIFT: see the warnings"
+        } else {
+            "no drift found"
+        }
+    )
+}
+
+/// The text report of a hold-out validation; `drifting` says whether the identification
+/// found that its residuals drift.
+pub fn holdout_text(h: &HoldoutReport, kind: Kind, drifting: bool) -> String {
+    let mut s = String::new();
+    let _ = write_holdout(&mut s, h, kind, drifting);
+    s
+}
+
+fn write_holdout(
+    s: &mut String,
+    h: &HoldoutReport,
+    kind: Kind,
+    drifting: bool,
+) -> std::fmt::Result {
+    let what = match h.scheme {
+        Holdout::Blocks(k) => {
+            format!("{k} contiguous blocks in measurement order, each held out in turn")
+        }
+        Holdout::Every(n) => format!(
+            "1 row in {n} (rows 1, {}, {}, …) held out once",
+            n + 1,
+            2 * n + 1
+        ),
+    };
+    writeln!(s, "\nhold-out validation --holdout {}: {what}", h.scheme)?;
+    writeln!(
+        s,
+        "  (each part is predicted by a fit of the other rows with the same options; per-pose {})",
+        match kind {
+            Kind::Points => "3-D error",
+            Kind::Distances => "|ΔL|",
+        }
+    )?;
+    writeln!(
+        s,
+        "  {:>4} {:>13} {:>13} {:>6} {:>14} {:>13}",
+        "part", "rows", "lines", "poses", "before RMS mm", "after RMS mm"
+    )?;
+    for (k, p) in h.parts.iter().enumerate() {
+        let rows = format!("{}–{}", p.rows.0, p.rows.1);
+        let lines = format!("{}–{}", p.lines.0, p.lines.1);
+        match &p.outcome {
+            Ok((before, after)) => writeln!(
+                s,
+                "  {:>4} {rows:>13} {lines:>13} {:>6} {:>14.4} {:>13.4}",
+                k + 1,
+                p.poses,
+                before.rms_mm,
+                after.rms_mm
+            )?,
+            Err(e) => writeln!(
+                s,
+                "  {:>4} {rows:>13} {lines:>13} {:>6} refused: {e}",
+                k + 1,
+                p.poses
+            )?,
+        }
+    }
+    match (h.mean_rms_mm(), h.mean_before_rms_mm()) {
+        (Some(after), Some(before)) => writeln!(
+            s,
+            "  mean of the {} parts' RMS: after {after:.4} mm (before {before:.4} mm)",
+            h.parts.len() - h.refused()
+        )?,
+        _ => writeln!(s, "  no part could be fitted: no hold-out figure")?,
+    }
+    if h.refused() > 0 {
+        writeln!(
+            s,
+            "  ! {} of {} parts refused: the mean is over the rest",
+            h.refused(),
+            h.parts.len()
+        )?;
+    }
+    if drifting && matches!(h.scheme, Holdout::Every(_)) {
+        writeln!(
+            s,
+            "  ! the residuals drift: every held row has fitted neighbours measured next to it, \
+             so this split flatters the fit; use --holdout blocks:K"
+        )?;
     }
     Ok(())
 }

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use super::measurements::{Kind, Measurement, MeasurementSet, Observed};
 use crate::config::Anchor;
 use crate::kinematics::{deg_to_rad, Kinematics};
-use crate::sim::Tracker;
+use crate::sim::{Rng, Tracker};
 
 /// Anchor used when simulating distances from a parameter file without an `[anchor]`
 /// section: beside and above the IRB 120, inside a draw-wire's reach of its workspace, mm.
@@ -67,6 +67,41 @@ pub fn simulate_distances(
     MeasurementSet::new(Kind::Distances, rows)
 }
 
+/// Adds a slow additive drift to `set` in row order: a Gaussian random walk that starts at 0
+/// on the first row and whose standard deviation on the last row is `end_std_mm` (mm; per
+/// axis for points, on L for distances), as a tracker warming up or a fixture creeping
+/// over a session would. Returns the drift added to each row (mm; distances in `[0]`).
+pub fn add_random_walk_drift(
+    set: &mut MeasurementSet,
+    end_std_mm: f64,
+    rng: &mut Rng,
+) -> Vec<[f64; 3]> {
+    let steps = set.len().saturating_sub(1).max(1) as f64;
+    let step_mm = end_std_mm / steps.sqrt();
+    let mut walk = [0.0; 3];
+    let mut added = Vec::with_capacity(set.len());
+    for (i, m) in set.rows.iter_mut().enumerate() {
+        if i > 0 {
+            for w in walk.iter_mut() {
+                *w += step_mm * rng.gaussian();
+            }
+        }
+        match &mut m.observed {
+            Observed::Point(p) => {
+                for k in 0..3 {
+                    p[k] += walk[k];
+                }
+                added.push(walk);
+            }
+            Observed::Length(l) => {
+                *l += walk[0];
+                added.push([walk[0], 0.0, 0.0]);
+            }
+        }
+    }
+    added
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -94,6 +129,29 @@ mod tests {
             .sum::<f64>()
             / poses.len() as f64;
         assert!((var.sqrt() - 0.01).abs() < 0.0005, "σ = {}", var.sqrt());
+    }
+
+    #[test]
+    fn the_drift_is_a_random_walk_with_the_asked_end_spread() {
+        let truth = Kinematics::nominal(&RobotModel::irb120(), [0.0; 3]);
+        let poses = vec![[0.0, 0.0, 0.0, 0.0, 30.0, 0.0]; 101];
+        let clean = simulate_points(&truth, &poses, &mut Tracker::new(0.0, 1));
+        let mut rng = Rng::new(9);
+        let mut ends = Vec::new();
+        for _ in 0..200 {
+            let mut set = clean.clone();
+            let d = add_random_walk_drift(&mut set, 0.5, &mut rng);
+            assert_eq!(d[0], [0.0; 3]);
+            let (Observed::Point(a), Observed::Point(b)) =
+                (clean.rows[100].observed, set.rows[100].observed)
+            else {
+                panic!("points")
+            };
+            assert!((b[1] - a[1] - d[100][1]).abs() < 1e-9);
+            ends.extend_from_slice(&d[100]);
+        }
+        let sd = (ends.iter().map(|e| e * e).sum::<f64>() / ends.len() as f64).sqrt();
+        assert!((sd - 0.5).abs() < 0.05, "end spread {sd} mm");
     }
 
     #[test]

@@ -9,9 +9,9 @@
 
 use super::error::IdentifyError;
 use super::measurements::MeasurementSet;
-use super::model::{unknowns, MeasurementModel};
+use super::model::MeasurementModel;
 use super::pipeline::Identified;
-use crate::kinematics::{ErrorParams, RobotModel};
+use crate::kinematics::RobotModel;
 
 /// Mean, maximum and RMS of per-pose errors, mm.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,13 +82,7 @@ pub fn validate(
         });
     }
     let model = MeasurementModel::new(robot, set);
-    let nominal = unknowns(
-        &ErrorParams::zero(),
-        identified.tool_prior_mm,
-        identified
-            .nominal_anchor
-            .map(|a| ([a.x_mm, a.y_mm, a.z_mm], a.length_offset_mm)),
-    );
+    let nominal = identified.nominal_x();
     let before_mm = model.per_pose_errors(&model.residuals(&nominal));
     let after_mm = model.per_pose_errors(&model.residuals(&identified.x));
     Ok(Validation {
