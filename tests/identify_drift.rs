@@ -433,3 +433,26 @@ fn a_parameter_file_without_the_drift_keys_still_loads() {
     let bad = text.replace("rank = 21", "drift_lag = 0.9");
     assert!(ParamFile::from_bytes(bad.as_bytes(), "bad.toml").is_err());
 }
+
+#[test]
+fn the_hold_out_uses_the_rows_the_fit_used() {
+    // With --outliers refit, the rows left out of the fit stay out of the hold-out too.
+    let robot = RobotModel::irb120();
+    let c = case(Kind::Points, 2);
+    let mut set = c.clean.clone();
+    for i in [7, 63] {
+        if let Observed::Point(p) = &mut set.rows[i].observed {
+            p[1] += 3.0;
+        }
+        set.rows[i].line = 1000 + i as u64;
+    }
+    let mut opts = IdentifyOptions::with_tool(PAPER_TOOL);
+    opts.outliers = OutlierPolicy::Refit;
+    let id = identify(&robot, &set, &opts).unwrap();
+    let used = id.used_rows(&set);
+    assert_eq!(used.len(), set.len() - 2);
+    assert!(used.rows.iter().all(|m| m.line < 1000));
+    opts.outliers = OutlierPolicy::Keep;
+    let kept = identify(&robot, &set, &opts).unwrap();
+    assert_eq!(kept.used_rows(&set).len(), set.len());
+}
