@@ -79,7 +79,11 @@ fn the_paper_configurations_land_within_5_um_through_the_daemon_and_0_3747_mm_of
         );
     }
     assert_eq!(
-        std::fs::read_to_string(&audit).unwrap().lines().count(),
+        std::fs::read_to_string(&audit)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("{\"record\":\"target\""))
+            .count(),
         15,
         "8 inline targets and 7 declarations rewritten"
     );

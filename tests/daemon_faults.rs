@@ -123,7 +123,19 @@ fn an_unreachable_controller_gets_the_sender_one_line_and_nothing_else_happens()
             "{replies}"
         );
     }
-    assert_eq!(std::fs::read_to_string(&audit).unwrap(), "");
+    // Two sessions, each closed on record with nothing forwarded.
+    let records: Vec<serde_json::Value> = std::fs::read_to_string(&audit)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len(), 2);
+    for r in &records {
+        assert_eq!(r["record"], "session_end");
+        assert_eq!(r["end"], "unreachable");
+        assert_eq!(r["bytes_forwarded"], 0);
+    }
+    assert_ne!(records[0]["session"], records[1]["session"]);
 }
 
 #[test]

@@ -54,7 +54,11 @@ fn two_hundred_thousand_statements_arrive_whole_with_flat_daemon_memory() {
         - 1;
     assert_eq!(rows, moves);
     assert_eq!(
-        std::fs::read_to_string(&audit).unwrap().lines().count(),
+        std::fs::read_to_string(&audit)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("{\"record\":\"target\""))
+            .count(),
         moves,
         "one audit record per rewritten target (100 declarations and 100 inline per routine)"
     );

@@ -67,6 +67,7 @@ fn sighup_keeps_the_old_file_when_the_new_one_is_bad_and_applies_a_good_one_from
         .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
+        .filter(|r: &serde_json::Value| r["record"] == "target")
         .collect();
     let shas: Vec<&str> = records
         .iter()

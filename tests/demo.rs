@@ -92,7 +92,10 @@ fn demo_compensates_and_writes_every_file_it_claims() {
                 for l in std::str::from_utf8(&bytes).unwrap().lines() {
                     let v: serde_json::Value = serde_json::from_str(l).unwrap();
                     assert!(v.get("line").is_some(), "{l}");
-                    n += 1;
+                    // Target records; the session's closing record is counted apart.
+                    if v["record"] == "target" {
+                        n += 1;
+                    }
                 }
                 // 8 + 15 named declarations and 7 + 45 inline targets were rewritten.
                 assert_eq!(n, 75, "audit records");

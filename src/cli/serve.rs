@@ -42,7 +42,8 @@ pub struct Args {
     robot: Option<PathBuf>,
 }
 
-/// Runs the daemon until SIGTERM or SIGINT; SIGHUP reloads the parameter file.
+/// Runs the daemon until SIGTERM or SIGINT; SIGHUP reloads the parameter file and reopens
+/// the audit log (log rotation).
 pub fn run(args: Args) -> Result<ExitCode> {
     super::logging::init();
     let mut raw = match &args.config {
@@ -86,6 +87,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         let mut int = signal(SignalKind::interrupt())?;
         let mut hup = signal(SignalKind::hangup())?;
         let params = daemon.params();
+        let audit = daemon.audit();
         let stop = shutdown.clone();
         tokio::spawn(async move {
             loop {
@@ -98,7 +100,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
                         tracing::info!("SIGINT: stopping");
                         break;
                     }
-                    _ = hup.recv() => params.reload_logged(),
+                    _ = hup.recv() => {
+                        params.reload_logged();
+                        audit.reopen_logged();
+                    }
                 }
             }
             stop.cancel();

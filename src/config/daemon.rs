@@ -33,6 +33,9 @@ pub const MAX_LIMIT_BYTES: usize = 16 * 1024 * 1024;
 pub const DEFAULT_CONNECT_TIMEOUT_MS: u64 = 3_000;
 /// Default longest silence from the sender in the middle of a session, seconds.
 pub const DEFAULT_SENDER_IDLE_TIMEOUT_S: u64 = 60;
+/// Default longest time a sender may take to finish a statement from its first byte,
+/// seconds (a drip sender must not hold the controller).
+pub const DEFAULT_STATEMENT_TIMEOUT_S: u64 = 10;
 /// Default longest time the controller may neither accept bytes nor answer while the
 /// daemon waits on it, seconds (a long move can keep a RAPID server busy for a while).
 pub const DEFAULT_CONTROLLER_IDLE_TIMEOUT_S: u64 = 120;
@@ -121,6 +124,8 @@ pub struct RawLimits {
     pub connect_timeout_ms: Option<u64>,
     /// Longest silence from the sender, seconds.
     pub sender_idle_timeout_s: Option<u64>,
+    /// Longest time from a statement's first byte to its end, seconds.
+    pub statement_timeout_s: Option<u64>,
     /// Longest stall of the controller, seconds.
     pub controller_idle_timeout_s: Option<u64>,
     /// Longest wait for the controller after a stop was asked, seconds.
@@ -172,7 +177,10 @@ pub struct Limits {
     pub connect_timeout: Duration,
     /// Longest silence from the sender.
     pub sender_idle_timeout: Duration,
-    /// Longest stall of the controller.
+    /// Longest time from the first byte not yet forwarded (a statement's first byte) to
+    /// its forwarding, counted while the daemon waits for the sender.
+    pub statement_timeout: Duration,
+    /// Longest time the controller may neither take a byte nor answer.
     pub controller_idle_timeout: Duration,
     /// Longest wait for the controller after a stop was asked.
     pub shutdown_grace: Duration,
@@ -185,6 +193,7 @@ impl Default for Limits {
             max_statement_bytes: DEFAULT_MAX_STATEMENT_BYTES,
             connect_timeout: Duration::from_millis(DEFAULT_CONNECT_TIMEOUT_MS),
             sender_idle_timeout: Duration::from_secs(DEFAULT_SENDER_IDLE_TIMEOUT_S),
+            statement_timeout: Duration::from_secs(DEFAULT_STATEMENT_TIMEOUT_S),
             controller_idle_timeout: Duration::from_secs(DEFAULT_CONTROLLER_IDLE_TIMEOUT_S),
             shutdown_grace: Duration::from_secs(DEFAULT_SHUTDOWN_GRACE_S),
         }
@@ -354,6 +363,11 @@ impl RawDaemonConfig {
                 l.sender_idle_timeout_s,
                 DEFAULT_SENDER_IDLE_TIMEOUT_S,
             )?),
+            statement_timeout: Duration::from_secs(positive(
+                "limits.statement_timeout_s",
+                l.statement_timeout_s,
+                DEFAULT_STATEMENT_TIMEOUT_S,
+            )?),
             controller_idle_timeout: Duration::from_secs(positive(
                 "limits.controller_idle_timeout_s",
                 l.controller_idle_timeout_s,
@@ -473,6 +487,10 @@ params = "params/cell.toml"
             (
                 "[limits]\nconnect_timeout_ms = 0",
                 "limits.connect_timeout_ms",
+            ),
+            (
+                "[limits]\nstatement_timeout_s = 0",
+                "limits.statement_timeout_s",
             ),
             ("[compensation]\ndecimals = 0", "compensation.decimals"),
             (

@@ -3,5 +3,6 @@
 
 pub mod daemon;
 pub mod params;
+pub mod timestamp;
 
 pub use params::{sha256_hex, Anchor, Identification, ParamFile, ParamFileError};

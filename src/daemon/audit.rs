@@ -1,28 +1,36 @@
-//! The audit log: one JSON object per line for every target the daemon rewrote, written and
-//! flushed before the rewritten statement is forwarded, so that everything that reached the
-//! controller is on record.
+//! The audit log: one JSON object per line for every target the daemon rewrote, written
+//! before the rewritten statement is forwarded, so that everything that reached the
+//! controller is on record, and one closing record per session (how far it was forwarded,
+//! why it ended).
+//!
+//! It is honest on a full disk: a batch is written with one append; if that fails, the file
+//! is cut back to its length before the batch (so every line parses) and the batch is
+//! dropped (a record that was not written is never written later). A file that ends inside
+//! a record when it is opened (a crash while writing) is cut back to its last complete line.
+//! The sink is injectable ([`AuditLog::with_opener`]) so that a full disk can be tested
+//! through the same code; [`AuditLog::reopen`] opens the path anew (SIGHUP, log rotation).
 
 use serde::Serialize;
 use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
 
 use crate::compensate::Mode;
 use crate::rapid::AxisTexts;
 
-/// Bytes the audit log collects before it writes; each batch is flushed anyway. A
-/// daemon batch of 64 KiB of program holds a few hundred records of about 300 bytes.
+/// Capacity kept for the next batch after a large one, bytes: a daemon batch of 64 KiB of
+/// program holds a few hundred records of about 300 bytes.
 const AUDIT_BUFFER_BYTES: usize = 64 * 1024;
 
-/// One rewritten target.
+/// One rewritten target. Written with `"record":"target"` first.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AuditRecord<'a> {
     /// When it was rewritten, RFC 3339 UTC with milliseconds.
     pub time: &'a str,
-    /// The session number (counts from 1 since the daemon started).
-    pub session: u64,
+    /// The session id: the daemon's start time and a count, unique across restarts.
+    pub session: &'a str,
     /// The sender's address.
     pub peer: &'a str,
     /// 1-based line of the target in the sender's stream.
@@ -45,22 +53,171 @@ pub struct AuditRecord<'a> {
     pub mode: Mode,
 }
 
-/// The audit log file, shared by the sessions (one at a time) and safe to call from any.
+/// The last record of a session. Written with `"record":"session_end"` first.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SessionEndRecord<'a> {
+    /// When the session ended, RFC 3339 UTC with milliseconds.
+    pub time: &'a str,
+    /// The session id, as in its target records.
+    pub session: &'a str,
+    /// The sender's address.
+    pub peer: &'a str,
+    /// Why it ended, one word: `completed`, `refused`, `controller-timeout`, … (PROTOCOL.md §6.6).
+    pub end: &'a str,
+    /// The line the end names (the refused statement's, the controller's `ERR` line, …); 0
+    /// when none.
+    pub line: u64,
+    /// The end for people.
+    pub detail: &'a str,
+    /// Complete lines received from the sender.
+    pub lines_received: u64,
+    /// Lines the controller's connection accepted whole: every line up to it was forwarded.
+    pub lines_forwarded: u64,
+    /// Bytes the controller's connection accepted.
+    pub bytes_forwarded: u64,
+    /// Targets rewritten and recorded (records with a line after `lines_forwarded` were
+    /// not forwarded whole).
+    pub targets_rewritten: u64,
+    /// Bytes the controller sent back.
+    pub reply_bytes: u64,
+}
+
+/// Where audit bytes go: a file, or in tests a writer that fails on purpose.
+pub trait AuditSink: Send {
+    /// Appends `bytes` at the end; an error may leave part of them written.
+    fn append(&mut self, bytes: &[u8]) -> std::io::Result<()>;
+    /// The current length, bytes.
+    fn byte_len(&mut self) -> std::io::Result<u64>;
+    /// Cuts the sink back to `len` bytes.
+    fn truncate(&mut self, len: u64) -> std::io::Result<()>;
+}
+
+/// Opens the sink at a path: at start and at each [`AuditLog::reopen`].
+pub type SinkOpener = Box<dyn Fn(&Path) -> std::io::Result<Box<dyn AuditSink>> + Send + Sync>;
+
+/// An audit file, appended to (unbuffered: each batch is one write).
 #[derive(Debug)]
+pub struct FileSink {
+    /// The open file.
+    file: File,
+}
+
+impl FileSink {
+    /// Opens (creating if needed) `path` for appending; a file that ends inside a record is
+    /// cut back to its last complete line first (logged).
+    pub fn open(path: &Path) -> std::io::Result<FileSink> {
+        let file = OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(path)?;
+        let mut sink = FileSink { file };
+        let cut = sink.cut_torn_tail()?;
+        if cut > 0 {
+            tracing::warn!(
+                path = %path.display(),
+                "the audit log ended inside a record (a crash while writing?): cut {cut} bytes \
+                 back to its last complete line"
+            );
+        }
+        Ok(sink)
+    }
+
+    /// Cuts a last line without its line feed; returns the bytes cut. Devices and empty
+    /// files are left alone.
+    fn cut_torn_tail(&mut self) -> std::io::Result<u64> {
+        let meta = self.file.metadata()?;
+        let len = meta.len();
+        if !meta.is_file() || len == 0 {
+            return Ok(0);
+        }
+        let mut block = [0u8; 4096];
+        let mut end = len;
+        loop {
+            let from = end.saturating_sub(block.len() as u64);
+            let piece = &mut block[..(end - from) as usize];
+            self.file.seek(SeekFrom::Start(from))?;
+            self.file.read_exact(piece)?;
+            if end == len && piece.last() == Some(&b'\n') {
+                return Ok(0);
+            }
+            if let Some(i) = memchr::memrchr(b'\n', piece) {
+                let keep = from + i as u64 + 1;
+                self.file.set_len(keep)?;
+                return Ok(len - keep);
+            }
+            if from == 0 {
+                self.file.set_len(0)?;
+                return Ok(len);
+            }
+            end = from;
+        }
+    }
+}
+
+impl AuditSink for FileSink {
+    fn append(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.file.write_all(bytes)
+    }
+
+    fn byte_len(&mut self) -> std::io::Result<u64> {
+        Ok(self.file.metadata()?.len())
+    }
+
+    fn truncate(&mut self, len: u64) -> std::io::Result<()> {
+        self.file.set_len(len)
+    }
+}
+
+/// The open sink and the batch being built.
+struct SinkState {
+    /// Where the bytes go.
+    sink: Box<dyn AuditSink>,
+    /// The batch being rendered; emptied after every write, failed or not.
+    batch: Vec<u8>,
+    /// After a failed write whose cut-back failed too: the length the sink must be cut
+    /// back to before anything more is written.
+    cut_to: Option<u64>,
+}
+
+/// The audit log, shared by the sessions (one at a time) and safe to call from any.
 pub struct AuditLog {
-    /// Where it is, for messages.
+    /// Where it is, for messages and reopening.
     path: PathBuf,
-    /// The open file, appended to.
-    file: Mutex<BufWriter<File>>,
+    /// Opens the sink at `path`.
+    opener: SinkOpener,
+    /// The sink in use.
+    state: Mutex<SinkState>,
+}
+
+impl std::fmt::Debug for AuditLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AuditLog")
+            .field("path", &self.path)
+            .finish()
+    }
 }
 
 impl AuditLog {
-    /// Opens (creating if needed) `path` for appending.
+    /// Opens (creating if needed) the file `path` for appending.
     pub fn open(path: &Path) -> std::io::Result<AuditLog> {
-        let file = OpenOptions::new().create(true).append(true).open(path)?;
+        AuditLog::with_opener(
+            path,
+            Box::new(|p: &Path| Ok(Box::new(FileSink::open(p)?) as Box<dyn AuditSink>)),
+        )
+    }
+
+    /// An audit log whose sink `opener` opens at `path` (now, and at each reopen).
+    pub fn with_opener(path: &Path, opener: SinkOpener) -> std::io::Result<AuditLog> {
+        let sink = opener(path)?;
         Ok(AuditLog {
             path: path.to_path_buf(),
-            file: Mutex::new(BufWriter::with_capacity(AUDIT_BUFFER_BYTES, file)),
+            opener,
+            state: Mutex::new(SinkState {
+                sink,
+                batch: Vec::with_capacity(AUDIT_BUFFER_BYTES),
+                cut_to: None,
+            }),
         })
     }
 
@@ -69,21 +226,46 @@ impl AuditLog {
         &self.path
     }
 
-    /// Writes `records` and flushes them to the file. An error means they may not be on
-    /// record, and the caller must not forward what they describe.
+    /// Opens the path anew and writes there from now on (after log rotation moved the
+    /// file: logrotate's convention is to send SIGHUP). If it cannot be opened, the old
+    /// file stays in use and the error says why.
+    pub fn reopen(&self) -> std::io::Result<()> {
+        let sink = (self.opener)(&self.path)?;
+        let mut state = self.lock()?;
+        state.sink = sink;
+        state.cut_to = None;
+        Ok(())
+    }
+
+    /// [`AuditLog::reopen`] with the outcome logged, as SIGHUP does it.
+    pub fn reopen_logged(&self) {
+        match self.reopen() {
+            Ok(()) => tracing::info!(path = %self.path.display(), "reopened the audit log"),
+            Err(e) => tracing::error!(
+                path = %self.path.display(),
+                "cannot reopen the audit log, still writing to the file opened before: {e}"
+            ),
+        }
+    }
+
+    fn lock(&self) -> std::io::Result<std::sync::MutexGuard<'_, SinkState>> {
+        self.state
+            .lock()
+            .map_err(|_| std::io::Error::other("audit log lock poisoned"))
+    }
+
+    /// Writes `records`. An error means none of them is on record (the file was cut back
+    /// to its last complete line) and the caller must not forward what they describe.
     pub fn write_all(&self, records: &[AuditRecord<'_>]) -> std::io::Result<()> {
         if records.is_empty() {
             return Ok(());
         }
-        let mut file = self
-            .file
-            .lock()
-            .map_err(|_| std::io::Error::other("audit log lock poisoned"))?;
+        let mut state = self.lock()?;
         // The fields a batch shares (time, session, peer; file checksum, mode) are
         // rendered once per run of records that agree on them.
         let (mut head, mut tail) = (Vec::new(), Vec::new());
-        let mut line = Vec::with_capacity(320);
         let mut previous: Option<&AuditRecord<'_>> = None;
+        let batch = &mut state.batch;
         for r in records {
             if !previous.is_some_and(|p| p.same_head(r)) {
                 head.clear();
@@ -93,20 +275,81 @@ impl AuditLog {
                 tail.clear();
                 r.write_tail(&mut tail);
             }
-            line.clear();
-            line.extend_from_slice(&head);
-            r.write_body(&mut line);
-            line.extend_from_slice(&tail);
-            file.write_all(&line)?;
+            batch.extend_from_slice(&head);
+            r.write_body(batch);
+            batch.extend_from_slice(&tail);
             previous = Some(r);
         }
-        file.flush()
+        commit(&mut state)
+    }
+
+    /// Writes a session's closing record (the same rules as [`AuditLog::write_all`]).
+    pub fn write_session_end(&self, record: &SessionEndRecord<'_>) -> std::io::Result<()> {
+        let mut state = self.lock()?;
+        record.write_json_line(&mut state.batch);
+        commit(&mut state)
+    }
+}
+
+/// Appends the batch as one write and empties it. On failure the sink is cut back to its
+/// length before the batch; if even that fails, it is cut before the next write, and until
+/// then every write fails.
+fn commit(state: &mut SinkState) -> std::io::Result<()> {
+    let result = (|| {
+        if let Some(len) = state.cut_to {
+            state.sink.truncate(len)?;
+            state.cut_to = None;
+        }
+        let start = state.sink.byte_len()?;
+        if let Err(e) = state.sink.append(&state.batch) {
+            if state.sink.truncate(start).is_err() {
+                state.cut_to = Some(start);
+            }
+            return Err(e);
+        }
+        Ok(())
+    })();
+    state.batch.clear();
+    if state.batch.capacity() > 4 * AUDIT_BUFFER_BYTES {
+        state.batch.shrink_to(AUDIT_BUFFER_BYTES);
+    }
+    result
+}
+
+impl SessionEndRecord<'_> {
+    /// Appends the record as one line of JSON (the object `serde_json` would write for it,
+    /// with `"record":"session_end"` first, then a line feed).
+    pub fn write_json_line(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(b"{\"record\":\"session_end\",\"time\":");
+        json_str(self.time, out);
+        out.extend_from_slice(b",\"session\":");
+        json_str(self.session, out);
+        out.extend_from_slice(b",\"peer\":");
+        json_str(self.peer, out);
+        out.extend_from_slice(b",\"end\":");
+        json_str(self.end, out);
+        out.extend_from_slice(b",\"line\":");
+        push_u64(self.line, out);
+        out.extend_from_slice(b",\"detail\":");
+        json_str(self.detail, out);
+        for (key, v) in [
+            (&b",\"lines_received\":"[..], self.lines_received),
+            (b",\"lines_forwarded\":", self.lines_forwarded),
+            (b",\"bytes_forwarded\":", self.bytes_forwarded),
+            (b",\"targets_rewritten\":", self.targets_rewritten),
+            (b",\"reply_bytes\":", self.reply_bytes),
+        ] {
+            out.extend_from_slice(key);
+            push_u64(v, out);
+        }
+        out.extend_from_slice(b"}\n");
     }
 }
 
 impl AuditRecord<'_> {
     /// Appends the record as one line of JSON (the object `serde_json` would write for
-    /// it, then a line feed): written by hand because the daemon writes one per target.
+    /// it, with `"record":"target"` first, then a line feed): written by hand because the
+    /// daemon writes one per target.
     pub fn write_json_line(&self, out: &mut Vec<u8>) {
         self.write_head(out);
         self.write_body(out);
@@ -123,12 +366,12 @@ impl AuditRecord<'_> {
         self.params_sha256 == other.params_sha256 && self.mode == other.mode
     }
 
-    /// The fields before `line`: `{"time":…,"session":…,"peer":…`.
+    /// The fields before `line`: `{"record":"target","time":…,"session":…,"peer":…`.
     fn write_head(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(b"{\"time\":");
+        out.extend_from_slice(b"{\"record\":\"target\",\"time\":");
         json_str(self.time, out);
         out.extend_from_slice(b",\"session\":");
-        push_u64(self.session, out);
+        json_str(self.session, out);
         out.extend_from_slice(b",\"peer\":");
         json_str(self.peer, out);
     }
@@ -242,35 +485,33 @@ fn json_str(s: &str, out: &mut Vec<u8>) {
     out.push(b'"');
 }
 
-/// `t` as RFC 3339 UTC with milliseconds, e.g. `2026-12-13T09:42:06.123Z`: the project's
-/// whole-second form ([`crate::identify::output::rfc3339_utc`]) with the milliseconds added.
+/// `t` as RFC 3339 UTC with milliseconds, e.g. `2026-12-13T09:42:06.123Z`
+/// ([`crate::config::timestamp`]).
 pub fn rfc3339_utc(t: SystemTime) -> String {
-    let whole = crate::identify::output::rfc3339_utc(t);
-    let ms = t
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.subsec_millis())
-        .unwrap_or(0);
-    format!("{}.{ms:03}Z", whole.trim_end_matches('Z'))
+    crate::config::timestamp::rfc3339_utc_millis(t)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Duration;
+    use std::sync::Arc;
+    use std::time::{Duration, UNIX_EPOCH};
 
     #[test]
-    fn timestamps_match_known_dates() {
+    fn timestamps_have_milliseconds() {
         let at = |s: u64, ms: u64| UNIX_EPOCH + Duration::from_millis(s * 1000 + ms);
-        assert_eq!(rfc3339_utc(at(0, 0)), "1970-01-01T00:00:00.000Z");
         assert_eq!(rfc3339_utc(at(951_782_400, 5)), "2000-02-29T00:00:00.005Z");
         assert_eq!(
             rfc3339_utc(at(1_781_343_726, 999)),
             "2026-06-13T09:42:06.999Z"
         );
-        assert_eq!(
-            rfc3339_utc(at(4_107_542_399, 0)),
-            "2100-02-28T23:59:59.000Z"
-        );
+    }
+
+    /// `value` with `"record": kind` added, as our lines carry it.
+    fn with_kind(value: serde_json::Value, kind: &str) -> serde_json::Value {
+        let mut map = value.as_object().unwrap().clone();
+        map.insert("record".into(), kind.into());
+        serde_json::Value::Object(map)
     }
 
     #[test]
@@ -286,7 +527,7 @@ mod tests {
         ] {
             let rec = AuditRecord {
                 time: "2026-12-13T09:42:06.123Z",
-                session: u64::MAX,
+                session: peer,
                 peer,
                 line: 17,
                 column: 0,
@@ -303,7 +544,7 @@ mod tests {
             assert!(ours.ends_with(b"}\n"));
             assert_eq!(ours.iter().filter(|b| **b == b'\n').count(), 1);
             let ours: serde_json::Value = serde_json::from_slice(&ours).unwrap();
-            let theirs = serde_json::to_value(&rec).unwrap();
+            let theirs = with_kind(serde_json::to_value(&rec).unwrap(), "target");
             assert_eq!(ours, theirs, "{name:?}");
         }
     }
@@ -319,7 +560,7 @@ mod tests {
         let new = AxisTexts::from_strs(&["1.5", "2", "3", "4", "5", "6"]);
         let base = AuditRecord {
             time: "2026-12-13T09:42:06.123Z",
-            session: 1,
+            session: "s/1",
             peer: "127.0.0.1:4000",
             line: 1,
             column: 1,
@@ -343,7 +584,7 @@ mod tests {
                 ..base.clone()
             },
             AuditRecord {
-                session: 2,
+                session: "s/2",
                 line: 4,
                 ..base.clone()
             },
@@ -378,7 +619,7 @@ mod tests {
         let text = String::from_utf8(want).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), batch.len());
-        assert!(lines[2].contains("06.124Z") && lines[3].contains("\"session\":2"));
+        assert!(lines[2].contains("06.124Z") && lines[3].contains("\"session\":\"s/2\""));
         assert!(lines[4].contains("[::1]:9") && lines[5].contains("\"bb\""));
         assert!(lines[6].contains("position") && lines[7].contains("\"params_sha256\":\"aa\""));
     }
@@ -415,7 +656,7 @@ mod tests {
         let time = rfc3339_utc(SystemTime::now());
         let rec = AuditRecord {
             time: &time,
-            session: 3,
+            session: "2026-06-13T09:42:06.123Z/3",
             peer: "127.0.0.1:4000",
             line: 17,
             column: 5,
@@ -441,5 +682,177 @@ mod tests {
         assert_eq!(rows[0]["new_rax"][5], "6.0002");
         assert_eq!(rows[0]["mode"], "pose");
         assert_eq!(rows[0]["params_sha256"], "ab");
+        assert_eq!(rows[0]["record"], "target");
+        assert_eq!(rows[0]["session"], "2026-06-13T09:42:06.123Z/3");
+    }
+
+    #[test]
+    fn the_closing_record_equals_serde_json() {
+        for (session, detail) in [
+            ("2026-06-13T09:42:06.123Z/1", "line 2 refused"),
+            ("", "a\"b\n\u{1}"),
+        ] {
+            let rec = SessionEndRecord {
+                time: "2026-12-13T09:42:06.123Z",
+                session,
+                peer: "[::1]:5",
+                end: "refused",
+                line: 2,
+                detail,
+                lines_received: 3,
+                lines_forwarded: 1,
+                bytes_forwarded: 40,
+                targets_rewritten: u64::MAX,
+                reply_bytes: 0,
+            };
+            let mut ours = Vec::new();
+            rec.write_json_line(&mut ours);
+            assert_eq!(ours.iter().filter(|b| **b == b'\n').count(), 1);
+            let ours: serde_json::Value = serde_json::from_slice(&ours).unwrap();
+            let theirs = with_kind(serde_json::to_value(&rec).unwrap(), "session_end");
+            assert_eq!(ours, theirs);
+        }
+    }
+
+    /// An in-memory sink that accepts `budget` bytes in all and then fails like a full disk
+    /// (the write that crosses the budget is written in part first); `fail_cut` makes the
+    /// cut-back fail too.
+    #[derive(Clone, Default)]
+    struct Disk(Arc<Mutex<(Vec<u8>, usize, bool)>>);
+
+    impl AuditSink for Disk {
+        fn append(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+            let mut d = self.0.lock().unwrap();
+            let room = d.1.saturating_sub(d.0.len());
+            let n = room.min(bytes.len());
+            d.0.extend_from_slice(&bytes[..n]);
+            if n < bytes.len() {
+                return Err(std::io::Error::other("no space left on device (test)"));
+            }
+            Ok(())
+        }
+        fn byte_len(&mut self) -> std::io::Result<u64> {
+            Ok(self.0.lock().unwrap().0.len() as u64)
+        }
+        fn truncate(&mut self, len: u64) -> std::io::Result<()> {
+            let mut d = self.0.lock().unwrap();
+            if d.2 {
+                return Err(std::io::Error::other("cannot cut (test)"));
+            }
+            d.0.truncate(len as usize);
+            Ok(())
+        }
+    }
+
+    fn disk_log(disk: &Disk) -> AuditLog {
+        let d = disk.clone();
+        AuditLog::with_opener(
+            Path::new("disk"),
+            Box::new(move |_: &Path| Ok(Box::new(d.clone()) as Box<dyn AuditSink>)),
+        )
+        .unwrap()
+    }
+
+    fn record_at<'a>(line: u64, old: &'a AxisTexts) -> AuditRecord<'a> {
+        AuditRecord {
+            time: "2026-12-13T09:42:06.123Z",
+            session: "s/1",
+            peer: "127.0.0.1:4000",
+            line,
+            column: 3,
+            name: None,
+            old_rax: old,
+            new_rax: old,
+            residual_mm: 0.0,
+            orientation_residual_rad: 0.0,
+            params_sha256: "ab",
+            mode: Mode::Pose,
+        }
+    }
+
+    fn lines_of(disk: &Disk) -> Vec<u64> {
+        let text = String::from_utf8(disk.0.lock().unwrap().0.clone()).unwrap();
+        assert!(text.is_empty() || text.ends_with('\n'), "torn: {text:?}");
+        text.lines()
+            .map(|l| {
+                serde_json::from_str::<serde_json::Value>(l).unwrap()["line"]
+                    .as_u64()
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_failed_batch_is_cut_back_and_never_written_later() {
+        let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
+        let mut one = Vec::new();
+        record_at(1, &old).write_json_line(&mut one);
+        let disk = Disk::default();
+        // Room for two and a half records: the first batch fits, the second is cut inside
+        // its second record.
+        disk.0.lock().unwrap().1 = one.len() * 5 / 2;
+        let log = disk_log(&disk);
+        log.write_all(&[record_at(1, &old)]).unwrap();
+        let e = log.write_all(&[record_at(2, &old), record_at(3, &old)]);
+        assert!(e.is_err());
+        assert_eq!(lines_of(&disk), vec![1], "the torn batch was cut back");
+        // Space returns: the failed records stay unwritten; new ones follow whole.
+        disk.0.lock().unwrap().1 = usize::MAX;
+        log.write_all(&[record_at(4, &old)]).unwrap();
+        assert_eq!(lines_of(&disk), vec![1, 4]);
+    }
+
+    #[test]
+    fn a_failed_cut_back_is_repaired_before_the_next_write_or_refuses_it() {
+        let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
+        let mut one = Vec::new();
+        record_at(1, &old).write_json_line(&mut one);
+        let disk = Disk::default();
+        disk.0.lock().unwrap().1 = one.len() + 10;
+        let log = disk_log(&disk);
+        log.write_all(&[record_at(1, &old)]).unwrap();
+        disk.0.lock().unwrap().2 = true;
+        assert!(log.write_all(&[record_at(2, &old)]).is_err());
+        // The torn bytes are still there and cannot be cut: nothing more may be written.
+        disk.0.lock().unwrap().1 = usize::MAX;
+        assert!(log.write_all(&[record_at(3, &old)]).is_err());
+        assert_eq!(disk.0.lock().unwrap().0.len(), one.len() + 10);
+        disk.0.lock().unwrap().2 = false;
+        log.write_all(&[record_at(4, &old)]).unwrap();
+        assert_eq!(lines_of(&disk), vec![1, 4]);
+    }
+
+    #[test]
+    fn a_torn_file_is_cut_back_to_its_last_complete_line_when_opened() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("audit.jsonl");
+        let long = "x".repeat(10_000);
+        for (text, keep) in [
+            ("{\"a\":1}\n{\"b\":".to_string(), "{\"a\":1}\n".to_string()),
+            (format!("{{\"a\":1}}\n{long}"), "{\"a\":1}\n".to_string()),
+            ("no line feed at all".to_string(), String::new()),
+            ("{\"a\":1}\n".to_string(), "{\"a\":1}\n".to_string()),
+        ] {
+            std::fs::write(&path, &text).unwrap();
+            drop(AuditLog::open(&path).unwrap());
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), keep);
+        }
+    }
+
+    #[test]
+    fn reopen_follows_a_rotated_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("audit.jsonl");
+        let log = AuditLog::open(&path).unwrap();
+        let old = AxisTexts::from_strs(&["1", "2", "3", "4", "5", "6"]);
+        log.write_all(&[record_at(1, &old)]).unwrap();
+        let rotated = dir.path().join("audit.jsonl.1");
+        std::fs::rename(&path, &rotated).unwrap();
+        log.write_all(&[record_at(2, &old)]).unwrap();
+        log.reopen().unwrap();
+        log.write_all(&[record_at(3, &old)]).unwrap();
+        let count = |p: &Path| std::fs::read_to_string(p).unwrap().lines().count();
+        assert_eq!(count(&rotated), 2);
+        assert_eq!(count(&path), 1);
     }
 }

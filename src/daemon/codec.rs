@@ -3,7 +3,8 @@
 //! requirement) and refuses a line longer than a limit. The limit is part of the
 //! constructor because the input is untrusted: without it one endless line would grow the
 //! buffer without bound. Lines come in runs, not one by one, because the daemon feeds them
-//! to one rewriter that does not care where a chunk ends.
+//! to one rewriter that does not care where a chunk ends; a run ends at the first line
+//! that reaches a size bound, so that the daemon forwards in bounded pieces.
 
 use bytes::{Bytes, BytesMut};
 use tokio_util::codec::Decoder;
@@ -36,6 +37,8 @@ pub struct Lines {
 pub struct RawLineCodec {
     /// Longest line, bytes before the line feed (a carriage return counts).
     max_line_bytes: usize,
+    /// A run ends with the first line that brings it to this many bytes or more.
+    max_run_bytes: usize,
     /// Where to resume looking for `\n` in the buffer: bytes before it hold none.
     next_index: usize,
 }
@@ -43,8 +46,15 @@ pub struct RawLineCodec {
 impl RawLineCodec {
     /// A codec refusing lines longer than `max_line_bytes` before the line feed.
     pub fn new(max_line_bytes: usize) -> RawLineCodec {
+        RawLineCodec::with_max_run(max_line_bytes, usize::MAX)
+    }
+
+    /// The same, each run ending with the first line that brings it to `max_run_bytes` or
+    /// more (a run holds at least one line).
+    pub fn with_max_run(max_line_bytes: usize, max_run_bytes: usize) -> RawLineCodec {
         RawLineCodec {
             max_line_bytes,
+            max_run_bytes,
             next_index: 0,
         }
     }
@@ -76,6 +86,10 @@ impl Decoder for RawLineCodec {
                     count += 1;
                     start = from.min(end) + offset + 1;
                     from = start;
+                    if start >= self.max_run_bytes {
+                        self.next_index = 0;
+                        break;
+                    }
                 }
                 None if buf.len() - start > self.max_line_bytes => {
                     if count == 0 {
@@ -232,6 +246,25 @@ mod tests {
     }
 
     #[test]
+    fn a_run_ends_at_the_line_that_reaches_its_bound() {
+        let mut c = RawLineCodec::with_max_run(64, 6);
+        let mut buf = BytesMut::from(&b"ab\ncd\nef\ngh\nlong line\nx"[..]);
+        let mut runs = Vec::new();
+        while let Some(run) = c.decode(&mut buf).unwrap() {
+            runs.push((run.bytes.to_vec(), run.count));
+        }
+        assert_eq!(
+            runs,
+            vec![
+                (b"ab\ncd\n".to_vec(), 2),
+                (b"ef\ngh\n".to_vec(), 2),
+                (b"long line\n".to_vec(), 1)
+            ]
+        );
+        assert_eq!(&buf[..], b"x");
+    }
+
+    #[test]
     fn runs_split_anywhere_give_the_same_lines() {
         let text: &[u8] = b"MODULE m\r\n  a := 1;\n\n  ! x\r\n  MoveAbsJ j, v, z, t;\nENDMODULE";
         let mut want = Vec::new();
@@ -244,7 +277,7 @@ mod tests {
         );
         for a in 0..text.len() {
             for b in a..text.len() {
-                let mut c = RawLineCodec::new(24);
+                let mut c = RawLineCodec::with_max_run(24, 1 + (a + b) % 30);
                 let mut buf = BytesMut::new();
                 let mut got = Vec::new();
                 for piece in [&text[..a], &text[a..b], &text[b..]] {

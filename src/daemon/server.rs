@@ -5,13 +5,24 @@
 //! as its controller connection is closed (before its last line goes to the sender, so that
 //! a sender told of an error can reconnect at once): a second sender is told it is busy and
 //! closed, the first is unaffected.
-//! Refusals (busy, denied) are answered by small tasks of their own, at most
-//! [`MAX_PENDING_REFUSALS`] at a time; beyond that a connection is simply closed.
+//!
+//! Refusals (busy, denied) are answered at once, in the accept loop, whatever their number:
+//! the line is written without waiting (a new connection's send buffer always takes it)
+//! and the connection half-closed. Then each lingers in a small task that reads and drops
+//! what the peer still sends, for at most [`CLOSE_LINGER`], so that closing does not reset
+//! the connection before the peer read its line; at most [`MAX_LINGERING_REFUSALS`] linger
+//! at once, and a new one ends the oldest. The cost of a refused connection is bounded:
+//! two system calls, then one small task for at most the linger.
+//!
+//! Session ids are the daemon's start time (RFC 3339, milliseconds) and a count from 1,
+//! e.g. `2026-06-13T09:42:06.123Z/4`: unique across restarts, as long as two starts are a
+//! millisecond apart.
 
+use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::time::Duration;
-use tokio::io::AsyncWriteExt;
+use std::time::{Duration, SystemTime};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 use tokio::time::timeout;
@@ -20,18 +31,20 @@ use tokio_util::task::TaskTracker;
 use tracing::Instrument;
 
 use super::allow::AllowList;
-use super::audit::AuditLog;
+use super::audit::{rfc3339_utc, AuditLog};
 use super::reload::ParamsCell;
 use super::reply::{err_line, Code};
-use super::session::{drain_until, relay, SessionContext, CLOSE_LINGER};
+use super::session::{relay, write_closing_record, End, Report, SessionContext, CLOSE_LINGER};
 use crate::compensate::Settings;
 use crate::config::daemon::DaemonConfig;
 use crate::config::ParamFileError;
 use crate::kinematics::{RobotFileError, RobotModel};
 use crate::rapid::{RewriteOptions, StreamRewriter};
 
-/// Refusals answered at the same time; more connections than this are closed unanswered.
-pub const MAX_PENDING_REFUSALS: usize = 8;
+/// Refused connections lingering at once after their line (a new one ends the oldest).
+pub const MAX_LINGERING_REFUSALS: usize = 128;
+/// Bytes read at a time from a refused connection (and dropped).
+const REFUSAL_SCRATCH_BYTES: usize = 512;
 /// First pause after a failed `accept` (e.g. out of file descriptors); doubled up to
 /// [`MAX_ACCEPT_BACKOFF`].
 const FIRST_ACCEPT_BACKOFF: Duration = Duration::from_millis(50);
@@ -69,11 +82,23 @@ pub struct Daemon {
     audit: Arc<AuditLog>,
     /// Options of each session's rewriter.
     rewrite: RewriteOptions,
+    /// When the daemon was made, RFC 3339 UTC with milliseconds: the session ids' prefix.
+    started: String,
 }
 
 impl Daemon {
     /// Loads the robot and parameter files and opens the audit log.
     pub fn new(config: DaemonConfig) -> Result<Daemon, DaemonError> {
+        let audit = AuditLog::open(&config.audit_log).map_err(|source| DaemonError::Audit {
+            path: config.audit_log.display().to_string(),
+            source,
+        })?;
+        Daemon::with_audit_log(config, audit)
+    }
+
+    /// The same with an audit log of the caller's (the config's `audit_log` is not opened):
+    /// for tests of a failing sink through the daemon's own code.
+    pub fn with_audit_log(config: DaemonConfig, audit: AuditLog) -> Result<Daemon, DaemonError> {
         let robot = match &config.robot {
             Some(p) => RobotModel::load(p)?,
             None => RobotModel::irb120(),
@@ -84,10 +109,6 @@ impl Daemon {
             ..Settings::default()
         };
         let params = Arc::new(ParamsCell::load(&config.params, robot, settings)?);
-        let audit = AuditLog::open(&config.audit_log).map_err(|source| DaemonError::Audit {
-            path: config.audit_log.display().to_string(),
-            source,
-        })?;
         let rewrite = RewriteOptions {
             policy: config.compensation.policy,
             decimals: config.compensation.decimals,
@@ -99,12 +120,41 @@ impl Daemon {
             params,
             audit: Arc::new(audit),
             rewrite,
+            started: rfc3339_utc(SystemTime::now()),
         })
     }
 
     /// The parameter file in force, to reload it (SIGHUP).
     pub fn params(&self) -> Arc<ParamsCell> {
         self.params.clone()
+    }
+
+    /// The audit log, to reopen it (SIGHUP).
+    pub fn audit(&self) -> Arc<AuditLog> {
+        self.audit.clone()
+    }
+}
+
+/// The refused connections lingering after their line, oldest first: each one's token
+/// ends its linger early.
+#[derive(Default)]
+struct Lingering {
+    /// One token per refused connection not yet ended by a newer one.
+    tokens: VecDeque<CancellationToken>,
+}
+
+impl Lingering {
+    /// A token for a new refused connection; the oldest is ended if the list is full.
+    fn admit(&mut self) -> CancellationToken {
+        self.tokens.retain(|t| !t.is_cancelled());
+        if self.tokens.len() >= MAX_LINGERING_REFUSALS {
+            if let Some(oldest) = self.tokens.pop_front() {
+                oldest.cancel();
+            }
+        }
+        let token = CancellationToken::new();
+        self.tokens.push_back(token.clone());
+        token
     }
 }
 
@@ -127,7 +177,7 @@ pub async fn run(
     );
     tracing::info!("listening on {addr}");
     let control = Arc::new(Semaphore::new(1));
-    let refusals = Arc::new(Semaphore::new(MAX_PENDING_REFUSALS));
+    let mut lingering = Lingering::default();
     let tracker = TaskTracker::new();
     let mut next_id = 1u64;
     let mut backoff = FIRST_ACCEPT_BACKOFF;
@@ -152,9 +202,9 @@ pub async fn run(
                 continue;
             }
         };
-        let id = next_id;
+        let id = format!("{}/{next_id}", daemon.started);
         next_id += 1;
-        let span = tracing::info_span!("session", id, peer = %peer);
+        let span = tracing::info_span!("session", id = %id, peer = %peer);
         if !daemon.allow.allows(peer.ip()) {
             span.in_scope(|| tracing::warn!("refused: peer not in the allow list"));
             let line = err_line(
@@ -162,7 +212,7 @@ pub async fn run(
                 Code::Denied,
                 &format!("{} is not in the allow list", peer.ip()),
             );
-            refuse(&tracker, &refusals, stream, line, span);
+            refuse(&tracker, &mut lingering, stream, &line, span);
             continue;
         }
         match control.clone().try_acquire_owned() {
@@ -178,7 +228,7 @@ pub async fn run(
                     Code::Busy,
                     "another sender has control of the controller; try again when it is done",
                 );
-                refuse(&tracker, &refusals, stream, line, span);
+                refuse(&tracker, &mut lingering, stream, &line, span);
             }
         }
     }
@@ -190,22 +240,41 @@ pub async fn run(
     Ok(())
 }
 
-/// Answers a refused connection with its one line; nothing it sends is forwarded.
+/// Answers a refused connection with its one line at once, half-closes it, and lets it
+/// linger (reading and dropping) for at most [`CLOSE_LINGER`] or until a newer refusal
+/// needs the room. Nothing it sends is forwarded.
 fn refuse(
     tracker: &TaskTracker,
-    refusals: &Arc<Semaphore>,
+    lingering: &mut Lingering,
     stream: TcpStream,
-    line: String,
+    line: &str,
     span: tracing::Span,
 ) {
-    let Ok(permit) = refusals.clone().try_acquire_owned() else {
-        // Too many at once: close without an answer rather than queue without bound.
-        return;
-    };
+    // A new connection's send buffer is empty: the line goes in whole or the peer is gone.
+    match stream.try_write(line.as_bytes()) {
+        Ok(n) if n == line.len() => {}
+        _ => return,
+    }
+    let stop = lingering.admit();
     tracker.spawn(
         async move {
-            let _permit = permit;
-            send_last_line(stream, &line).await;
+            let mut stream = stream;
+            let _ = stream.shutdown().await;
+            let mut scratch = [0u8; REFUSAL_SCRATCH_BYTES];
+            let _ = timeout(CLOSE_LINGER, async {
+                loop {
+                    tokio::select! {
+                        biased;
+                        _ = stop.cancelled() => break,
+                        r = stream.read(&mut scratch) => match r {
+                            Ok(0) | Err(_) => break,
+                            Ok(_) => {}
+                        },
+                    }
+                }
+            })
+            .await;
+            stop.cancel();
         }
         .instrument(span),
     );
@@ -216,18 +285,22 @@ async fn send_last_line(mut stream: TcpStream, line: &str) {
     let _ = stream.set_nodelay(true);
     let _ = timeout(CLOSE_LINGER, stream.write_all(line.as_bytes())).await;
     let _ = stream.shutdown().await;
-    let _ = timeout(
-        CLOSE_LINGER,
-        drain_until(&mut stream, &CancellationToken::new()),
-    )
+    let mut scratch = [0u8; REFUSAL_SCRATCH_BYTES];
+    let _ = timeout(CLOSE_LINGER, async {
+        while let Ok(n) = stream.read(&mut scratch).await {
+            if n == 0 {
+                break;
+            }
+        }
+    })
     .await;
 }
 
-/// One session: connect upstream, relay, log the outcome.
+/// One session: connect upstream, relay, log the outcome and write its closing record.
 async fn serve(
     stream: TcpStream,
     peer: SocketAddr,
-    id: u64,
+    id: String,
     daemon: Arc<Daemon>,
     permit: OwnedSemaphorePermit,
     shutdown: CancellationToken,
@@ -235,35 +308,43 @@ async fn serve(
     let _ = stream.set_nodelay(true);
     let target = &daemon.config.controller;
     let limits = daemon.config.limits;
+    let peer_text = peer.to_string();
     tracing::info!("sender connected");
-    let controller = match timeout(limits.connect_timeout, TcpStream::connect(target)).await {
-        Ok(Ok(c)) => c,
-        Ok(Err(e)) => {
+    let unreachable = match timeout(limits.connect_timeout, TcpStream::connect(target)).await {
+        Ok(Ok(c)) => Ok(c),
+        Ok(Err(e)) => Err(format!("cannot connect to the controller {target}: {e}")),
+        Err(_) => Err(format!(
+            "cannot connect to the controller {target}: no answer within {} ms",
+            limits.connect_timeout.as_millis()
+        )),
+    };
+    let controller = match unreachable {
+        Ok(c) => c,
+        Err(reason) => {
             drop(permit);
-            tracing::error!("controller {target} unreachable: {e}");
-            let text = format!("cannot connect to the controller {target}: {e}");
-            send_last_line(stream, &err_line(0, Code::Unreachable, &text)).await;
-            return;
-        }
-        Err(_) => {
-            drop(permit);
-            tracing::error!(
-                "controller {target} unreachable: no answer in {:?}",
-                limits.connect_timeout
-            );
-            let text = format!(
-                "cannot connect to the controller {target}: no answer within {} ms",
-                limits.connect_timeout.as_millis()
-            );
-            send_last_line(stream, &err_line(0, Code::Unreachable, &text)).await;
+            tracing::error!("controller unreachable: {reason}");
+            let report = Report {
+                end: End::Unreachable { reason },
+                lines_received: 0,
+                lines_forwarded: 0,
+                bytes_forwarded: 0,
+                targets_rewritten: 0,
+                reply_bytes: 0,
+            };
+            // On record before the sender hears of it.
+            write_closing_record(&daemon.audit, &id, &peer_text, &report);
+            if let Some(line) = report.end.daemon_line(&limits) {
+                send_last_line(stream, &line).await;
+            }
+            log_end(&report);
             return;
         }
     };
     let _ = controller.set_nodelay(true);
     tracing::info!("connected to the controller {target}");
     let ctx = SessionContext {
-        id,
-        peer: peer.to_string(),
+        id: id.clone(),
+        peer: peer_text.clone(),
         limits,
         params: daemon.params.subscribe(),
         mode: daemon.config.compensation.mode,
@@ -273,13 +354,19 @@ async fn serve(
         control: Some(permit),
     };
     let report = relay(stream, controller, ctx).await;
+    log_end(&report);
+}
+
+/// The log line of a session's end.
+fn log_end(report: &Report) {
     tracing::info!(
         lines_received = report.lines_received,
         lines_forwarded = report.lines_forwarded,
         bytes_forwarded = report.bytes_forwarded,
         targets_rewritten = report.targets_rewritten,
         reply_bytes = report.reply_bytes,
-        end = ?report.end,
+        end = report.end.kind(),
+        detail = %report.end,
         "session ended"
     );
 }

@@ -2,26 +2,39 @@
 //! `tokio::io::duplex`.
 //!
 //! Two directions run together:
-//! - **uplink** (sender → controller): lines go through the rewriter; only what it emits is
-//!   forwarded, each batch after its audit records are flushed. A write to the controller
-//!   is awaited before the sender is read again, so a slow controller slows the sender and
-//!   memory stays bounded by one line, one statement and one read chunk.
-//! - **downlink** (controller → sender): bytes are copied unchanged.
+//! - **uplink** (sender → controller): lines go through the rewriter in runs of at most
+//!   [`FORWARD_RUN_BYTES`]; only what it emits is forwarded, each run after its audit
+//!   records are written. A run is written to the controller before the next is fed and
+//!   before the sender is read again, so a slow controller slows the sender and memory
+//!   stays bounded by one line, one statement and one read chunk. Every byte the
+//!   controller's connection accepts is counted, with its line feeds: a failure reports
+//!   exactly the lines the controller could have received whole.
+//! - **downlink** (controller → sender): bytes are copied unchanged; a controller `ERR`
+//!   line is noted for the session's end.
+//!
+//! Time limits: the controller's is on progress (no byte accepted nor received for
+//! `controller_idle_timeout`), not on how long a write takes; the sender's are one on
+//! silence (`sender_idle_timeout`) and one on the age of the oldest byte not yet forwarded
+//! (`statement_timeout`), both counted only while the daemon waits for the sender; a stop
+//! ends everything within `shutdown_grace` of the signal.
 //!
 //! The session ends when the controller closes after the uplink half-closed it. The
 //! daemon's own line (`ABSCOMP ERR …`, see [`super::reply`]) comes after every controller
 //! reply, as the connection's last line.
 
 use bytes::BytesMut;
-use std::sync::Arc;
+use std::collections::VecDeque;
+use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncReadExt, AsyncWrite, AsyncWriteExt};
 use tokio::sync::{watch, OwnedSemaphorePermit};
-use tokio::time::{timeout, Instant};
+use tokio::time::{timeout, timeout_at, Instant};
 use tokio_util::codec::Decoder;
 use tokio_util::sync::CancellationToken;
 
-use super::audit::{rfc3339_utc, AuditLog, AuditRecord};
+use super::audit::{rfc3339_utc, AuditLog, AuditRecord, SessionEndRecord};
 use super::codec::{LineCodecError, RawLineCodec};
 use super::reload::Snapshot;
 use super::reply::{err_line, Code};
@@ -31,6 +44,10 @@ use crate::rapid::{Event, RewriteError, StreamRewriter};
 
 /// Bytes asked of the kernel per read, in both directions.
 pub const READ_CHUNK_BYTES: usize = 64 * 1024;
+/// Largest run of lines fed to the rewriter, recorded and forwarded as one piece, bytes
+/// (a run ends with the line that reaches it): a stop or a failure finds at most this much
+/// recorded and not yet forwarded.
+pub const FORWARD_RUN_BYTES: usize = 16 * 1024;
 /// After its last line, how long the daemon keeps reading (and dropping) what the sender
 /// still sends, so that closing does not reset the connection before the sender has read
 /// that line.
@@ -38,8 +55,8 @@ pub const CLOSE_LINGER: Duration = Duration::from_secs(2);
 
 /// Everything a session needs besides its two streams.
 pub struct SessionContext {
-    /// Session number, for the log and the audit records.
-    pub id: u64,
+    /// Session id (the daemon's start time and a count), for the log and the audit records.
+    pub id: String,
     /// The sender's address, for the audit records.
     pub peer: String,
     /// Line length and timeouts.
@@ -58,10 +75,13 @@ pub struct SessionContext {
     pub control: Option<OwnedSemaphorePermit>,
 }
 
-/// How a session ended. `after_line`: every sender line up to it was forwarded whole.
+/// How a session ended. `after_line`: the controller's connection accepted every sender
+/// line up to it whole (part of the next may have gone too; the controller side drops a
+/// statement cut short).
 #[derive(Clone, Debug, PartialEq)]
 pub enum End {
-    /// The sender half-closed, everything was forwarded, the controller closed.
+    /// The sender half-closed, everything was forwarded, the controller closed after `DONE`
+    /// and sent no `ERR`.
     Completed,
     /// A statement was refused; nothing from it on was forwarded.
     Refused {
@@ -86,11 +106,17 @@ pub enum End {
     SenderLost {
         /// Lines forwarded whole.
         after_line: u64,
-        /// The I/O error.
+        /// What happened.
         reason: String,
     },
-    /// The sender was silent for too long.
+    /// The sender sent nothing for the sender idle timeout.
     SenderIdle {
+        /// Lines forwarded whole.
+        after_line: u64,
+    },
+    /// The sender did not finish a statement within the statement timeout of its first
+    /// byte.
+    StatementTimeout {
         /// Lines forwarded whole.
         after_line: u64,
     },
@@ -101,24 +127,73 @@ pub enum End {
         /// What happened.
         reason: String,
     },
-    /// The controller neither read nor answered for too long.
+    /// The controller neither took a byte nor answered for the controller idle timeout.
     ControllerStalled {
         /// Lines forwarded whole.
         after_line: u64,
+    },
+    /// Everything was forwarded and the controller confirmed the end, but it sent an `ERR`
+    /// line: it stopped executing there.
+    ControllerError {
+        /// The line its first `ERR` names.
+        line: u64,
+        /// That `ERR` line, without its line feed.
+        reply: String,
     },
     /// The daemon was asked to stop.
     Shutdown {
         /// Lines forwarded whole.
         after_line: u64,
     },
+    /// The controller could not be reached: nothing was read or forwarded.
+    Unreachable {
+        /// Why, naming the controller.
+        reason: String,
+    },
 }
 
 impl End {
+    /// One word for the end, as the log's `end=` and the audit's closing record give it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            End::Completed => "completed",
+            End::Refused { .. } => "refused",
+            End::LineTooLong { .. } => "too-long",
+            End::Audit { .. } => "audit",
+            End::SenderLost { .. } => "sender-lost",
+            End::SenderIdle { .. } => "sender-idle",
+            End::StatementTimeout { .. } => "statement-timeout",
+            End::ControllerLost { .. } => "controller-lost",
+            End::ControllerStalled { .. } => "controller-timeout",
+            End::ControllerError { .. } => "controller-error",
+            End::Shutdown { .. } => "shutdown",
+            End::Unreachable { .. } => "unreachable",
+        }
+    }
+
+    /// The line the end names: the refused or too-long line, the first line not forwarded,
+    /// the controller's `ERR` line, or else the last line forwarded whole (0 for none).
+    pub fn line(&self) -> u64 {
+        match self {
+            End::Completed | End::Unreachable { .. } => 0,
+            End::Refused { line, .. }
+            | End::LineTooLong { line }
+            | End::Audit { line, .. }
+            | End::ControllerError { line, .. } => *line,
+            End::SenderLost { after_line, .. }
+            | End::SenderIdle { after_line }
+            | End::StatementTimeout { after_line }
+            | End::ControllerLost { after_line, .. }
+            | End::ControllerStalled { after_line }
+            | End::Shutdown { after_line } => *after_line,
+        }
+    }
+
     /// The daemon's last line to the sender, if it gets one.
     pub fn daemon_line(&self, limits: &Limits) -> Option<String> {
         let forwarded = |l: &u64| format!("forwarded through line {l}");
         Some(match self {
-            End::Completed | End::SenderLost { .. } => return None,
+            End::Completed | End::SenderLost { .. } | End::ControllerError { .. } => return None,
             End::Refused { line, reason } => err_line(
                 *line,
                 Code::Refused,
@@ -148,6 +223,15 @@ impl End {
                     forwarded(after_line)
                 ),
             ),
+            End::StatementTimeout { after_line } => err_line(
+                *after_line,
+                Code::SenderTimeout,
+                &format!(
+                    "a statement was not finished within {} s of its first byte; {}",
+                    limits.statement_timeout.as_secs(),
+                    forwarded(after_line)
+                ),
+            ),
             End::ControllerLost { after_line, reason } => err_line(
                 *after_line,
                 Code::ControllerLost,
@@ -167,7 +251,63 @@ impl End {
                 Code::Shutdown,
                 &format!("the daemon is stopping; {}", forwarded(after_line)),
             ),
+            End::Unreachable { reason } => err_line(0, Code::Unreachable, reason),
         })
+    }
+}
+
+impl fmt::Display for End {
+    /// The end for people, as the log and the audit's closing record give it.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            End::Completed => f.write_str(
+                "everything was forwarded and the controller confirmed the end with DONE",
+            ),
+            End::Refused { line, reason } => write!(
+                f,
+                "line {line} refused ({reason}); nothing from it on was forwarded"
+            ),
+            End::LineTooLong { line } => write!(
+                f,
+                "line {line} is longer than the line limit; nothing from it on was forwarded"
+            ),
+            End::Audit { line, reason } => write!(
+                f,
+                "the audit log could not be written ({reason}); nothing from line {line} on \
+                 was forwarded"
+            ),
+            End::SenderLost { after_line, reason } => write!(
+                f,
+                "the sender's connection broke ({reason}); forwarded through line {after_line}"
+            ),
+            End::SenderIdle { after_line } => write!(
+                f,
+                "the sender was silent for the sender idle timeout; forwarded through line \
+                 {after_line}"
+            ),
+            End::StatementTimeout { after_line } => write!(
+                f,
+                "the sender did not finish a statement within the statement timeout; \
+                 forwarded through line {after_line}"
+            ),
+            End::ControllerLost { after_line, reason } => {
+                write!(f, "{reason}; forwarded through line {after_line}")
+            }
+            End::ControllerStalled { after_line } => write!(
+                f,
+                "the controller neither took a byte nor answered for the controller idle \
+                 timeout; forwarded through line {after_line}"
+            ),
+            End::ControllerError { line, reply } => write!(
+                f,
+                "everything was forwarded, but the controller stopped at line {line}: {reply}"
+            ),
+            End::Shutdown { after_line } => write!(
+                f,
+                "the daemon is stopping; forwarded through line {after_line}"
+            ),
+            End::Unreachable { reason } => write!(f, "{reason}; nothing was forwarded"),
+        }
     }
 }
 
@@ -178,14 +318,57 @@ pub struct Report {
     pub end: End,
     /// Complete lines received from the sender.
     pub lines_received: u64,
-    /// Lines forwarded whole to the controller.
+    /// Lines the controller's connection accepted whole.
     pub lines_forwarded: u64,
-    /// Bytes forwarded to the controller.
+    /// Bytes the controller's connection accepted.
     pub bytes_forwarded: u64,
     /// Targets rewritten.
     pub targets_rewritten: u64,
     /// Bytes the controller sent back.
     pub reply_bytes: u64,
+}
+
+/// What both directions share: when the controller last made progress, and the deadline
+/// of a stop.
+#[derive(Debug)]
+struct Shared {
+    /// The origin of `last_progress_ns`.
+    base: Instant,
+    /// When the controller last took or sent a byte, nanoseconds after `base`.
+    last_progress_ns: AtomicU64,
+    /// Set when a stop is first seen: then plus the shutdown grace.
+    stop_deadline: OnceLock<Instant>,
+    /// The shutdown grace.
+    grace: Duration,
+}
+
+impl Shared {
+    fn new(grace: Duration) -> Shared {
+        Shared {
+            base: Instant::now(),
+            last_progress_ns: AtomicU64::new(0),
+            stop_deadline: OnceLock::new(),
+            grace,
+        }
+    }
+
+    /// The controller took or sent a byte now.
+    fn progress(&self) {
+        let ns = u64::try_from(self.base.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.last_progress_ns.fetch_max(ns, Ordering::Relaxed);
+    }
+
+    /// When the controller is stalled unless it makes progress first.
+    fn stalled_at(&self, idle: Duration) -> Instant {
+        self.base + Duration::from_nanos(self.last_progress_ns.load(Ordering::Relaxed)) + idle
+    }
+
+    /// When a stop must be over: the shutdown grace after the stop was first seen.
+    fn stop_deadline(&self) -> Instant {
+        *self
+            .stop_deadline
+            .get_or_init(|| Instant::now() + self.grace)
+    }
 }
 
 /// Runs one session to its end: relays, then the daemon's last line, then closes.
@@ -198,6 +381,7 @@ where
     let (mut ctrl_r, mut ctrl_w) = tokio::io::split(controller);
     let limits = ctx.limits;
     let shutdown = ctx.shutdown.clone();
+    let shared = Shared::new(limits.shutdown_grace);
     let up_done = CancellationToken::new();
     let down_done = CancellationToken::new();
     let gone = CancellationToken::new();
@@ -205,7 +389,8 @@ where
 
     let (up_end, down) = tokio::join!(
         async {
-            let end = up.run(&mut sender_r, &mut ctrl_w, &gone).await;
+            let end = up.run(&mut sender_r, &mut ctrl_w, &gone, &shared).await;
+            // A half-close never waits on the controller (it is one system call).
             let _ = ctrl_w.shutdown().await;
             up_done.cancel();
             if up.sender_open {
@@ -214,7 +399,15 @@ where
             end
         },
         async {
-            let down = downlink(&mut ctrl_r, &mut sender_w, &up_done, &shutdown, &limits).await;
+            let down = downlink(
+                &mut ctrl_r,
+                &mut sender_w,
+                &up_done,
+                &shutdown,
+                &limits,
+                &shared,
+            )
+            .await;
             if !matches!(down.end, DownEnd::Closed { .. }) {
                 gone.cancel();
             }
@@ -234,7 +427,10 @@ where
     };
     let end = match (up_end, &down.end) {
         (UpEnd::Failed(end), _) => end,
-        (UpEnd::Finished, DownEnd::Closed { done: true }) => End::Completed,
+        (UpEnd::Finished, DownEnd::Closed { done: true }) => match down.first_err.as_deref() {
+            None => End::Completed,
+            Some(err) => controller_error(err),
+        },
         (UpEnd::Finished, DownEnd::Closed { done: false }) => {
             lost("the controller closed the connection without confirming the end (no DONE)")
         }
@@ -242,11 +438,30 @@ where
             lost("the controller closed the connection before the end of the stream")
         }
         (_, DownEnd::Error(e)) => lost(&format!("the connection to the controller broke ({e})")),
+        (_, DownEnd::Stalled) if shutdown.is_cancelled() => End::Shutdown { after_line },
         (_, DownEnd::Stalled) => End::ControllerStalled { after_line },
     };
 
+    let report = Report {
+        end,
+        lines_received: up.lines_received,
+        lines_forwarded: up.lines_forwarded,
+        bytes_forwarded: up.bytes_forwarded,
+        targets_rewritten: up.targets_rewritten,
+        reply_bytes: down.reply_bytes,
+    };
+    // On record before the sender hears of the end.
+    write_closing_record(&up.ctx.audit, &up.ctx.id, &up.ctx.peer, &report);
+    let end = &report.end;
+
     // The last line, while still draining the sender: one that writes everything before
     // it reads must not block the daemon's write, nor be reset before it reads the line.
+    // Once a stop was asked, a sender that does not read gets no more than the linger.
+    let last_write_limit = if shutdown.is_cancelled() {
+        CLOSE_LINGER
+    } else {
+        limits.sender_idle_timeout
+    };
     let written = CancellationToken::new();
     let (_, open) = tokio::join!(
         async {
@@ -257,9 +472,9 @@ where
                         bytes.push(b'\n');
                     }
                     bytes.extend_from_slice(line.as_bytes());
-                    let _ = timeout(limits.sender_idle_timeout, sender_w.write_all(&bytes)).await;
+                    let _ = timeout(last_write_limit, sender_w.write_all(&bytes)).await;
                 }
-                let _ = sender_w.shutdown().await;
+                let _ = timeout(last_write_limit, sender_w.shutdown()).await;
             }
             written.cancel();
         },
@@ -272,14 +487,42 @@ where
         )
         .await;
     }
-    Report {
-        end,
-        lines_received: up.lines_received,
-        lines_forwarded: up.lines_forwarded,
-        bytes_forwarded: up.bytes_forwarded,
-        targets_rewritten: up.targets_rewritten,
-        reply_bytes: down.reply_bytes,
+    report
+}
+
+/// Writes a session's closing record (`report`, or for a session that never reached the
+/// controller only its end); a failure is logged: the session is over either way.
+pub fn write_closing_record(audit: &AuditLog, id: &str, peer: &str, report: &Report) {
+    let time = rfc3339_utc(std::time::SystemTime::now());
+    let detail = report.end.to_string();
+    let record = SessionEndRecord {
+        time: &time,
+        session: id,
+        peer,
+        end: report.end.kind(),
+        line: report.end.line(),
+        detail: &detail,
+        lines_received: report.lines_received,
+        lines_forwarded: report.lines_forwarded,
+        bytes_forwarded: report.bytes_forwarded,
+        targets_rewritten: report.targets_rewritten,
+        reply_bytes: report.reply_bytes,
+    };
+    if let Err(e) = audit.write_session_end(&record) {
+        tracing::error!("cannot write the session's closing record to the audit log: {e}");
     }
+}
+
+/// The end of a session whose controller sent `err` (an `ERR <line> <code>: …` line).
+fn controller_error(err: &[u8]) -> End {
+    let text = String::from_utf8_lossy(err);
+    let reply = text.trim_end_matches(['\r', '\n']).to_string();
+    let line = reply
+        .split(' ')
+        .nth(1)
+        .and_then(|w| w.parse().ok())
+        .unwrap_or(0);
+    End::ControllerError { line, reply }
 }
 
 /// Why the uplink stopped.
@@ -293,27 +536,96 @@ enum UpEnd {
     Failed(End),
 }
 
+/// What feeding one run of lines did.
+enum Step {
+    /// A run was fed (its output is ready to forward); there may be more.
+    Fed,
+    /// Nothing complete is buffered: read the sender.
+    Idle,
+    /// The end of the stream was fed and finished.
+    Finished,
+    /// Stop after forwarding what the output holds.
+    Stop(UpEnd),
+}
+
+/// The sender's clock: the time the daemon spent waiting for the sender, and on it when
+/// the bytes not yet forwarded arrived. Reads close together (within 1/32 of the
+/// statement timeout) share the earlier time, so that a statement is never given more
+/// than its limit and the list stays short.
+#[derive(Debug)]
+struct SenderClock {
+    /// Time spent waiting for the sender.
+    waited: Duration,
+    /// Bytes received.
+    received: u64,
+    /// `(end, at)`: the bytes up to stream position `end` (from the previous entry's)
+    /// arrived when `waited` was `at`.
+    arrivals: VecDeque<(u64, Duration)>,
+    /// Reads this close on the clock share one entry.
+    window: Duration,
+}
+
+impl SenderClock {
+    fn new(statement_timeout: Duration) -> SenderClock {
+        SenderClock {
+            waited: Duration::ZERO,
+            received: 0,
+            arrivals: VecDeque::new(),
+            window: statement_timeout / 32,
+        }
+    }
+
+    /// The daemon waited `d` for the sender.
+    fn waited(&mut self, d: Duration) {
+        self.waited += d;
+    }
+
+    /// `n` bytes arrived now.
+    fn arrived(&mut self, n: u64) {
+        self.received += n;
+        match self.arrivals.back_mut() {
+            Some(back) if self.waited.saturating_sub(back.1) < self.window => {
+                back.0 = self.received;
+            }
+            _ => self.arrivals.push_back((self.received, self.waited)),
+        }
+    }
+
+    /// How long the byte at stream position `from` (the oldest not yet forwarded) has been
+    /// waiting, on this clock; none when every byte received was forwarded.
+    fn age(&mut self, from: u64) -> Option<Duration> {
+        while self.arrivals.front().is_some_and(|f| f.0 <= from) {
+            self.arrivals.pop_front();
+        }
+        self.arrivals.front().map(|f| self.waited - f.1)
+    }
+}
+
 /// The sender-to-controller direction and its counters.
 struct Uplink {
     /// The session's context (rewriter, parameters, audit log, limits).
     ctx: SessionContext,
-    /// Splits the sender's bytes into lines.
+    /// Splits the sender's bytes into runs of lines.
     codec: RawLineCodec,
     /// Bytes read from the sender and not yet decoded into lines.
     buf: BytesMut,
     /// Bytes the rewriter emitted and not yet forwarded.
     out: Vec<u8>,
-    /// The rewriter's events for the current batch.
+    /// The rewriter's events for the current run.
     events: Vec<Event>,
     /// The parameter version used for the next run of lines.
     snapshot: Arc<Snapshot>,
+    /// When the bytes not yet forwarded arrived.
+    clock: SenderClock,
     /// Whether the sender may still send (no end of stream or error seen).
     sender_open: bool,
+    /// Bytes fed to the rewriter.
+    fed_bytes: u64,
     /// Complete lines received.
     lines_received: u64,
-    /// Lines forwarded whole.
+    /// Lines the controller's connection accepted whole.
     lines_forwarded: u64,
-    /// Bytes forwarded.
+    /// Bytes the controller's connection accepted.
     bytes_forwarded: u64,
     /// Targets rewritten.
     targets_rewritten: u64,
@@ -323,12 +635,14 @@ impl Uplink {
     fn new(mut ctx: SessionContext) -> Uplink {
         let snapshot = ctx.params.borrow_and_update().clone();
         Uplink {
-            codec: RawLineCodec::new(ctx.limits.max_line_bytes),
+            codec: RawLineCodec::with_max_run(ctx.limits.max_line_bytes, FORWARD_RUN_BYTES),
             buf: BytesMut::with_capacity(READ_CHUNK_BYTES),
-            out: Vec::with_capacity(READ_CHUNK_BYTES),
+            out: Vec::with_capacity(FORWARD_RUN_BYTES),
             events: Vec::new(),
             snapshot,
+            clock: SenderClock::new(ctx.limits.statement_timeout),
             sender_open: true,
+            fed_bytes: 0,
             lines_received: 0,
             lines_forwarded: 0,
             bytes_forwarded: 0,
@@ -337,28 +651,62 @@ impl Uplink {
         }
     }
 
-    async fn run<R, W>(&mut self, reader: &mut R, writer: &mut W, gone: &CancellationToken) -> UpEnd
+    async fn run<R, W>(
+        &mut self,
+        reader: &mut R,
+        writer: &mut W,
+        gone: &CancellationToken,
+        shared: &Shared,
+    ) -> UpEnd
     where
         R: AsyncRead + Unpin,
         W: AsyncWrite + Unpin,
     {
         let idle = self.ctx.limits.sender_idle_timeout;
+        let statement_limit = self.ctx.limits.statement_timeout;
+        let mut eof = false;
         loop {
-            let stop = self.process(false);
-            if let Err(end) = self.forward(writer).await {
-                return end;
+            // What is buffered, one run at a time: each is recorded and forwarded before
+            // the next is fed, and a stop is seen between two runs.
+            loop {
+                if self.ctx.shutdown.is_cancelled() {
+                    return self.failed(|after_line| End::Shutdown { after_line });
+                }
+                let step = self.feed_run(eof);
+                if let Err(end) = self.forward(writer, shared).await {
+                    return end;
+                }
+                match step {
+                    Step::Fed => {}
+                    Step::Idle => break,
+                    Step::Finished => return UpEnd::Finished,
+                    Step::Stop(end) => return end,
+                }
             }
-            if let Some(end) = stop {
-                return end;
-            }
+            // Wait for the sender: at most its idle timeout, and at most what is left of
+            // the statement timeout for the oldest byte not yet forwarded.
+            let pending_from = self
+                .fed_bytes
+                .saturating_sub(self.ctx.rewriter.held_bytes());
+            let left = self
+                .clock
+                .age(pending_from)
+                .map(|age| statement_limit.saturating_sub(age));
+            let statement_first = left.is_some_and(|l| l < idle);
+            let wait = left.map_or(idle, |l| l.min(idle));
             self.buf.reserve(READ_CHUNK_BYTES);
+            let started = Instant::now();
             let read = tokio::select! {
                 biased;
                 _ = self.ctx.shutdown.cancelled() => return self.failed(|after_line| End::Shutdown { after_line }),
                 _ = gone.cancelled() => return UpEnd::ControllerGone,
-                r = timeout(idle, reader.read_buf(&mut self.buf)) => r,
+                r = timeout(wait, reader.read_buf(&mut self.buf)) => r,
             };
+            self.clock.waited(started.elapsed());
             match read {
+                Err(_) if statement_first => {
+                    return self.failed(|after_line| End::StatementTimeout { after_line })
+                }
                 Err(_) => return self.failed(|after_line| End::SenderIdle { after_line }),
                 Ok(Err(e)) => {
                     self.sender_open = false;
@@ -366,13 +714,9 @@ impl Uplink {
                 }
                 Ok(Ok(0)) => {
                     self.sender_open = false;
-                    let stop = self.process(true);
-                    if let Err(end) = self.forward(writer).await {
-                        return end;
-                    }
-                    return stop.unwrap_or(UpEnd::Finished);
+                    eof = true;
                 }
-                Ok(Ok(_)) => {}
+                Ok(Ok(n)) => self.clock.arrived(n as u64),
             }
         }
     }
@@ -389,66 +733,59 @@ impl Uplink {
         })
     }
 
-    /// Feeds every complete line in the buffer (and at the end of the stream the rest, then
-    /// `finish`) to the rewriter, then records the batch in the audit log. `Some` means
-    /// stop after forwarding what `out` holds.
-    fn process(&mut self, eof: bool) -> Option<UpEnd> {
-        let mut stop = None;
-        loop {
-            let decoded = if eof {
-                self.codec.decode_eof(&mut self.buf)
-            } else {
-                self.codec.decode(&mut self.buf)
-            };
-            let lines = match decoded {
-                Ok(Some(lines)) => lines,
-                Ok(None) => break,
-                Err(LineCodecError::MaxLineLengthExceeded { .. }) => {
-                    stop = Some(UpEnd::Failed(End::LineTooLong {
-                        line: self.lines_received + 1,
-                    }));
-                    break;
+    /// Feeds the next run of complete lines in the buffer (at the end of the stream: the
+    /// rest, then `finish`) to the rewriter, then records the run in the audit log.
+    fn feed_run(&mut self, eof: bool) -> Step {
+        let decoded = if eof {
+            self.codec.decode_eof(&mut self.buf)
+        } else {
+            self.codec.decode(&mut self.buf)
+        };
+        let mut step = match decoded {
+            Ok(Some(lines)) => {
+                self.lines_received += lines.count;
+                self.fed_bytes += lines.bytes.len() as u64;
+                if self.ctx.params.has_changed().unwrap_or(false) {
+                    self.snapshot = self.ctx.params.borrow_and_update().clone();
                 }
-                Err(LineCodecError::Io(e)) => {
-                    stop = Some(self.sender_lost(&e));
-                    break;
+                match self.ctx.rewriter.feed(
+                    &lines.bytes,
+                    &self.snapshot.compensator,
+                    &mut self.out,
+                    &mut self.events,
+                ) {
+                    Ok(()) => Step::Fed,
+                    Err(r) => Step::Stop(refused(&r)),
                 }
-            };
-            self.lines_received += lines.count;
-            if self.ctx.params.has_changed().unwrap_or(false) {
-                self.snapshot = self.ctx.params.borrow_and_update().clone();
             }
-            if let Err(r) = self.ctx.rewriter.feed(
-                &lines.bytes,
+            Ok(None) if eof => match self.ctx.rewriter.finish(
                 &self.snapshot.compensator,
                 &mut self.out,
                 &mut self.events,
             ) {
-                stop = Some(refused(&r));
-                break;
+                Ok(()) => Step::Finished,
+                Err(r) => Step::Stop(refused(&r)),
+            },
+            Ok(None) => Step::Idle,
+            Err(LineCodecError::MaxLineLengthExceeded { .. }) => {
+                Step::Stop(UpEnd::Failed(End::LineTooLong {
+                    line: self.lines_received + 1,
+                }))
             }
-        }
-        if eof && stop.is_none() {
-            if let Err(r) = self.ctx.rewriter.finish(
-                &self.snapshot.compensator,
-                &mut self.out,
-                &mut self.events,
-            ) {
-                stop = Some(refused(&r));
-            }
-        }
+            Err(LineCodecError::Io(e)) => Step::Stop(self.sender_lost(&e)),
+        };
         if let Err(e) = self.record() {
-            // Nothing of this batch may reach the controller unrecorded.
+            // Nothing of this run may reach the controller unrecorded.
             self.out.clear();
-            return Some(UpEnd::Failed(End::Audit {
+            step = Step::Stop(UpEnd::Failed(End::Audit {
                 line: self.lines_forwarded + 1,
                 reason: e.to_string(),
             }));
         }
-        stop
+        step
     }
 
-    /// Writes the batch's audit records and logs its warnings.
+    /// Writes the run's audit records and logs its warnings.
     fn record(&mut self) -> std::io::Result<()> {
         if self.events.is_empty() {
             return Ok(());
@@ -459,7 +796,7 @@ impl Uplink {
             match ev {
                 Event::Rewritten(c) => records.push(AuditRecord {
                     time: &time,
-                    session: self.ctx.id,
+                    session: &self.ctx.id,
                     peer: &self.ctx.peer,
                     line: c.line,
                     column: c.column,
@@ -483,27 +820,77 @@ impl Uplink {
         result
     }
 
-    /// Forwards what the rewriter emitted. A write is never cut short (that could leave
-    /// half a statement at the controller); it is bounded by the controller's timeout.
-    async fn forward<W: AsyncWrite + Unpin>(&mut self, writer: &mut W) -> Result<(), UpEnd> {
-        if self.out.is_empty() {
-            return Ok(());
-        }
-        let limit = self.ctx.limits.controller_idle_timeout;
-        match timeout(limit, writer.write_all(&self.out)).await {
-            Err(_) => Err(self.failed(|after_line| End::ControllerStalled { after_line })),
-            Ok(Err(e)) => Err(self.failed(|after_line| End::ControllerLost {
-                after_line,
-                reason: format!("writing to the controller failed ({e})"),
-            })),
-            Ok(Ok(())) => {
-                // Everything the rewriter emitted is in `out`, now written: its own count
-                // of line feeds is the count forwarded.
-                self.lines_forwarded = self.ctx.rewriter.emitted_line_feeds();
-                self.bytes_forwarded += self.out.len() as u64;
-                self.out.clear();
-                Ok(())
+    /// Forwards what the rewriter emitted, counting every byte the controller's connection
+    /// accepts and its line feeds. The controller limit is on progress: it fires only when
+    /// the controller neither took a byte nor answered for that long. A stop lets the
+    /// write finish within the shutdown grace, and then cuts it (the controller side drops
+    /// a statement cut short).
+    async fn forward<W: AsyncWrite + Unpin>(
+        &mut self,
+        writer: &mut W,
+        shared: &Shared,
+    ) -> Result<(), UpEnd> {
+        let idle = self.ctx.limits.controller_idle_timeout;
+        let mut stopping = self.ctx.shutdown.is_cancelled();
+        let mut at = 0;
+        while at < self.out.len() {
+            let mut deadline = shared.stalled_at(idle);
+            if stopping {
+                deadline = deadline.min(shared.stop_deadline());
             }
+            let written = tokio::select! {
+                biased;
+                r = writer.write(&self.out[at..]) => r,
+                _ = self.ctx.shutdown.cancelled(), if !stopping => {
+                    stopping = true;
+                    continue;
+                }
+                _ = tokio::time::sleep_until(deadline) => {
+                    let now = Instant::now();
+                    if stopping && now >= shared.stop_deadline() {
+                        return Err(self.failed(|after_line| End::Shutdown { after_line }));
+                    }
+                    if now >= shared.stalled_at(idle) {
+                        return Err(self.failed(|after_line| End::ControllerStalled { after_line }));
+                    }
+                    // The controller answered meanwhile: wait on.
+                    continue;
+                }
+            };
+            match written {
+                Ok(0) => {
+                    return Err(self.failed(|after_line| End::ControllerLost {
+                        after_line,
+                        reason: "the controller's connection takes no more bytes".into(),
+                    }))
+                }
+                Ok(n) => {
+                    shared.progress();
+                    self.accepted(at, n);
+                    at += n;
+                }
+                Err(e) => {
+                    return Err(self.failed(|after_line| End::ControllerLost {
+                        after_line,
+                        reason: format!("writing to the controller failed ({e})"),
+                    }))
+                }
+            }
+        }
+        self.out.clear();
+        Ok(())
+    }
+
+    /// The controller's connection accepted `out[at..at + n]`.
+    fn accepted(&mut self, at: usize, n: usize) {
+        self.bytes_forwarded += n as u64;
+        if at + n == self.out.len() {
+            // All the rewriter emitted is written: its own count of line feeds is the
+            // count forwarded.
+            self.lines_forwarded = self.ctx.rewriter.emitted_line_feeds();
+        } else {
+            self.lines_forwarded +=
+                memchr::memchr_iter(b'\n', &self.out[at..at + n]).count() as u64;
         }
     }
 }
@@ -554,19 +941,25 @@ enum DownEnd {
 
 /// The controller's line that confirms the end of the stream (`DONE <n>`).
 pub const CONTROLLER_DONE: &[u8] = b"DONE ";
+/// The start of a controller's error line (`ERR <line> <code>: …`).
+pub const CONTROLLER_ERR: &[u8] = b"ERR ";
 
-/// The first bytes of the controller's last line, to tell a confirmed end from a drop.
+/// The first bytes of the controller's lines: the last one, to tell a confirmed end from a
+/// drop, and the first `ERR`, to tell an end after an error.
 #[derive(Debug, Default)]
-struct LastLine {
+struct ReplyLines {
     /// First bytes of the line in progress.
     current: Vec<u8>,
     /// First bytes of the last complete line.
     complete: Vec<u8>,
+    /// First bytes of the first `ERR` line.
+    first_err: Option<Vec<u8>>,
 }
 
-impl LastLine {
-    /// Bytes kept of each line: enough to recognise [`CONTROLLER_DONE`].
-    const KEEP: usize = 8;
+impl ReplyLines {
+    /// Bytes kept of each line: enough to recognise [`CONTROLLER_DONE`] and to quote an
+    /// `ERR` line's start.
+    const KEEP: usize = 200;
 
     fn note(&mut self, chunk: &[u8]) {
         for segment in chunk.split_inclusive(|b| *b == b'\n') {
@@ -574,20 +967,36 @@ impl LastLine {
             self.current
                 .extend_from_slice(&segment[..room.min(segment.len())]);
             if segment.ends_with(b"\n") {
+                if self.first_err.is_none() && self.current.starts_with(CONTROLLER_ERR) {
+                    self.first_err = Some(self.current.clone());
+                }
                 std::mem::swap(&mut self.current, &mut self.complete);
                 self.current.clear();
             }
         }
     }
 
-    /// Whether the last line (complete or not) is `DONE …`.
-    fn is_done(&self) -> bool {
-        let last = if self.current.is_empty() {
+    /// The last line (complete or not).
+    fn last(&self) -> &[u8] {
+        if self.current.is_empty() {
             &self.complete
         } else {
             &self.current
-        };
-        last.starts_with(CONTROLLER_DONE)
+        }
+    }
+
+    /// Whether the last line (complete or not) is `DONE …`.
+    fn is_done(&self) -> bool {
+        self.last().starts_with(CONTROLLER_DONE)
+    }
+
+    /// The first `ERR` line, a last one without its line feed included.
+    fn first_err(&self) -> Option<Vec<u8>> {
+        self.first_err.clone().or_else(|| {
+            self.current
+                .starts_with(CONTROLLER_ERR)
+                .then(|| self.current.clone())
+        })
     }
 }
 
@@ -601,6 +1010,8 @@ struct DownReport {
     ends_with_newline: bool,
     /// Whether the sender still takes bytes.
     sender_ok: bool,
+    /// The controller's first `ERR` line, if it sent one.
+    first_err: Option<Vec<u8>>,
 }
 
 /// Copies the controller's replies to the sender unchanged until the controller closes.
@@ -610,20 +1021,22 @@ async fn downlink<R, W>(
     up_done: &CancellationToken,
     shutdown: &CancellationToken,
     limits: &Limits,
+    shared: &Shared,
 ) -> DownReport
 where
     R: AsyncRead + Unpin,
     W: AsyncWrite + Unpin,
 {
-    let mut last = LastLine::default();
+    let mut lines = ReplyLines::default();
     let mut report = DownReport {
         end: DownEnd::Closed { done: false },
         reply_bytes: 0,
         ends_with_newline: true,
         sender_ok: true,
+        first_err: None,
     };
     let mut buf = vec![0u8; READ_CHUNK_BYTES];
-    let mut grace_deadline: Option<Instant> = None;
+    let idle = limits.controller_idle_timeout;
     loop {
         let read = if !up_done.is_cancelled() {
             tokio::select! {
@@ -632,45 +1045,48 @@ where
                 _ = up_done.cancelled() => continue,
             }
         } else {
-            // Waiting for the controller's last answers: bounded by its timeout, and by
-            // the grace period once a stop was asked.
-            if shutdown.is_cancelled() && grace_deadline.is_none() {
-                grace_deadline = Some(Instant::now() + limits.shutdown_grace);
-            }
-            let mut deadline = Instant::now() + limits.controller_idle_timeout;
-            if let Some(g) = grace_deadline {
-                deadline = deadline.min(g);
+            // Waiting for the controller's last answers: until it has made no progress for
+            // its idle timeout, and no later than the stop deadline once a stop was asked.
+            let stopping = shutdown.is_cancelled();
+            let mut deadline = shared.stalled_at(idle);
+            if stopping {
+                deadline = deadline.min(shared.stop_deadline());
             }
             tokio::select! {
                 biased;
                 r = reader.read(&mut buf) => r,
                 _ = tokio::time::sleep_until(deadline) => {
                     report.end = DownEnd::Stalled;
-                    return report;
+                    break;
                 }
-                _ = shutdown.cancelled(), if grace_deadline.is_none() => continue,
+                _ = shutdown.cancelled(), if !stopping => continue,
             }
         };
         match read {
             Ok(0) => {
                 report.end = if up_done.is_cancelled() {
                     DownEnd::Closed {
-                        done: last.is_done(),
+                        done: lines.is_done(),
                     }
                 } else {
                     DownEnd::ClosedEarly
                 };
-                return report;
+                break;
             }
             Err(e) => {
                 report.end = DownEnd::Error(e.to_string());
-                return report;
+                break;
             }
             Ok(n) => {
+                shared.progress();
                 report.reply_bytes += n as u64;
-                last.note(&buf[..n]);
+                lines.note(&buf[..n]);
                 if report.sender_ok {
-                    match timeout(limits.sender_idle_timeout, writer.write_all(&buf[..n])).await {
+                    let mut until = Instant::now() + limits.sender_idle_timeout;
+                    if shutdown.is_cancelled() {
+                        until = until.min(shared.stop_deadline());
+                    }
+                    match timeout_at(until, writer.write_all(&buf[..n])).await {
                         Ok(Ok(())) => report.ends_with_newline = buf[n - 1] == b'\n',
                         // The sender is gone or stuck: keep reading the controller to its end.
                         _ => report.sender_ok = false,
@@ -679,6 +1095,8 @@ where
             }
         }
     }
+    report.first_err = lines.first_err();
+    report
 }
 
 #[cfg(test)]
@@ -718,7 +1136,7 @@ mod tests {
         let shutdown = CancellationToken::new();
         Harness {
             ctx: SessionContext {
-                id: 7,
+                id: "s/7".into(),
                 peer: "127.0.0.1:1".into(),
                 limits: Limits {
                     max_line_bytes: 256,
@@ -797,6 +1215,20 @@ mod tests {
         } else {
             std::fs::read_to_string(audit_path).unwrap()
         };
+        // The last line closes the session; the target records come before it.
+        let (targets, closing) = match audit.trim_end().rsplit_once('\n') {
+            Some((t, c)) => (format!("{t}\n"), c.to_string()),
+            None => (String::new(), audit.trim_end().to_string()),
+        };
+        if !audit.is_empty() {
+            let c: serde_json::Value = serde_json::from_str(&closing).unwrap();
+            assert_eq!(c["record"], "session_end");
+            assert_eq!(c["end"], report.end.kind());
+            assert_eq!(c["lines_forwarded"], report.lines_forwarded);
+            assert_eq!(c["targets_rewritten"], report.targets_rewritten);
+            assert_eq!(c["detail"], report.end.to_string());
+        }
+        let audit = targets;
         (
             report,
             at_controller,
@@ -815,20 +1247,29 @@ ENDMODULE";
 
     #[test]
     fn the_controllers_last_line_tells_a_confirmed_end() {
-        let mut l = LastLine::default();
+        let mut l = ReplyLines::default();
         l.note(b"ACK 1 1\nACK 2 2\nDO");
         assert!(!l.is_done());
         l.note(b"NE 2\n");
         assert!(l.is_done());
         l.note(b"ACK 3 3\n");
         assert!(!l.is_done());
-        let mut l = LastLine::default();
-        l.note(b"ERR 4 unknown target `jX`\nDONE 3");
+        assert!(l.first_err().is_none());
+        let mut l = ReplyLines::default();
+        l.note(b"ACK 1 1\nERR 4 unknown-target: `jX`\nERR 5 x\nDONE 3");
         assert!(
             l.is_done(),
             "a last line without its line feed still counts"
         );
-        assert!(!LastLine::default().is_done());
+        assert_eq!(l.first_err().unwrap(), b"ERR 4 unknown-target: `jX`\n");
+        assert!(!ReplyLines::default().is_done());
+        let mut l = ReplyLines::default();
+        l.note(b"ACK 1 1\nERR 2 mal");
+        assert_eq!(
+            l.first_err().unwrap(),
+            b"ERR 2 mal",
+            "an unterminated last ERR"
+        );
     }
 
     #[tokio::test]
@@ -847,7 +1288,7 @@ ENDMODULE";
             .map(|l| serde_json::from_str(l).unwrap())
             .collect();
         assert_eq!(rows.len(), 2);
-        assert_eq!(rows[0]["session"], 7);
+        assert_eq!(rows[0]["session"], "s/7");
         assert_eq!(rows[0]["line"], 2);
         assert_eq!(rows[0]["name"], "j1");
         assert_eq!(rows[1]["line"], 5);
@@ -994,5 +1435,351 @@ ENDMODULE";
         );
         assert_eq!(ctl.await.unwrap(), b"a;\nb;\n".to_vec());
         assert_eq!(session.await.unwrap().end, End::Shutdown { after_line: 2 });
+    }
+
+    /// A harness whose limits are `limits` (the line limit kept small).
+    fn harness_with(limits: Limits) -> Harness {
+        let mut h = harness(None);
+        h.ctx.limits = Limits {
+            max_line_bytes: 256,
+            ..limits
+        };
+        h.ctx.rewriter = StreamRewriter::new(RewriteOptions::default());
+        h
+    }
+
+    /// `n` declarations, one per line: statements every classifier forwards unchanged.
+    fn declarations(n: usize) -> Vec<u8> {
+        (0..n)
+            .map(|i| format!("  VAR num n{i:05} := {i};\n"))
+            .collect::<String>()
+            .into_bytes()
+    }
+
+    fn count_lf(bytes: &[u8]) -> u64 {
+        bytes.iter().filter(|b| **b == b'\n').count() as u64
+    }
+
+    #[tokio::test]
+    async fn a_slow_but_steady_controller_is_never_timed_out() {
+        // The controller takes 64 bytes a millisecond: the 22 kB program takes about 0.4 s
+        // to drain, far more than the 150 ms idle limit, but it never stops taking bytes.
+        let h = harness_with(Limits {
+            controller_idle_timeout: Duration::from_millis(150),
+            ..Limits::default()
+        });
+        let program = declarations(1000);
+        let (mut snd_a, snd_b) = duplex(128 * 1024);
+        let (ctl_a, mut ctl_b) = duplex(64);
+        let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
+        // The whole program at once: the daemon reads it in one chunk.
+        snd_a.write_all(&program).await.unwrap();
+        snd_a.shutdown().await.unwrap();
+        let mut got = Vec::new();
+        let mut buf = [0u8; 64];
+        loop {
+            let n = ctl_b.read(&mut buf).await.unwrap();
+            if n == 0 {
+                break;
+            }
+            got.extend_from_slice(&buf[..n]);
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+        ctl_b.write_all(b"DONE 0\n").await.unwrap();
+        drop(ctl_b);
+        let report = session.await.unwrap();
+        assert_eq!(report.end, End::Completed);
+        assert_eq!(got, program);
+        assert_eq!(report.lines_forwarded, 1000);
+    }
+
+    #[tokio::test]
+    async fn a_stalled_controller_is_reported_with_the_lines_it_could_have_received() {
+        let h = harness_with(Limits {
+            controller_idle_timeout: Duration::from_millis(200),
+            ..Limits::default()
+        });
+        let program = declarations(300);
+        let (mut snd_a, snd_b) = duplex(128 * 1024);
+        let (ctl_a, mut ctl_b) = duplex(64);
+        let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
+        snd_a.write_all(&program).await.unwrap();
+        snd_a.shutdown().await.unwrap();
+        // The controller takes 1000 bytes (in pieces that end inside lines) and stalls.
+        let mut got = vec![0u8; 1000];
+        let mut at = 0;
+        while at < got.len() {
+            let end = (at + 7).min(got.len());
+            at += ctl_b.read(&mut got[at..end]).await.unwrap();
+        }
+        let report = session.await.unwrap();
+        // What the daemon wrote and the controller did not read yet is in the pipe: all of
+        // it could reach the controller.
+        let mut rest = Vec::new();
+        ctl_b.read_to_end(&mut rest).await.unwrap();
+        got.extend(rest);
+        assert!(program.starts_with(&got));
+        assert_ne!(got.last(), Some(&b'\n'), "the cut falls inside a line");
+        let End::ControllerStalled { after_line } = report.end else {
+            panic!("{:?}", report.end)
+        };
+        assert_eq!(after_line, count_lf(&got));
+        assert_eq!(report.bytes_forwarded, got.len() as u64);
+        let mut replies = Vec::new();
+        snd_a.read_to_end(&mut replies).await.unwrap();
+        assert_eq!(
+            String::from_utf8(replies).unwrap(),
+            format!(
+                "ABSCOMP ERR {after_line} controller-timeout: the controller did not read or \
+                 answer for 0 s; forwarded through line {after_line}\n"
+            )
+        );
+    }
+
+    #[tokio::test]
+    async fn a_stop_ends_within_the_grace_even_with_a_stalled_controller() {
+        let h = harness_with(Limits {
+            shutdown_grace: Duration::from_millis(300),
+            ..Limits::default()
+        });
+        let shutdown = h.shutdown.clone();
+        let program = declarations(300);
+        let (mut snd_a, snd_b) = duplex(128 * 1024);
+        let (ctl_a, mut ctl_b) = duplex(64);
+        let session = tokio::spawn(relay(snd_b, ctl_a, h.ctx));
+        snd_a.write_all(&program).await.unwrap();
+        snd_a.shutdown().await.unwrap();
+        let mut first = [0u8; 64];
+        ctl_b.read_exact(&mut first).await.unwrap();
+        // The controller reads no more (its 64-byte pipe fills); now stop.
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let asked = Instant::now();
+        shutdown.cancel();
+        let report = session.await.unwrap();
+        let took = asked.elapsed();
+        assert!(took >= Duration::from_millis(300), "{took:?}");
+        assert!(took < Duration::from_millis(1500), "{took:?}");
+        let mut got = first.to_vec();
+        ctl_b.read_to_end(&mut got).await.unwrap();
+        assert_eq!(got.len() as u64, report.bytes_forwarded);
+        assert!(got.len() < program.len());
+        let End::Shutdown { after_line } = report.end else {
+            panic!("{:?}", report.end)
+        };
+        assert_eq!(after_line, count_lf(&got));
+        let mut replies = Vec::new();
+        snd_a.read_to_end(&mut replies).await.unwrap();
+        assert!(String::from_utf8(replies)
+            .unwrap()
+            .starts_with(&format!("ABSCOMP ERR {after_line} shutdown: ")),);
+    }
+
+    /// A sender that writes `text` one byte every `pause`, never half-closing; returns the
+    /// replies once the daemon closes.
+    async fn dripping(mut s: DuplexStream, text: &[u8], pause: Duration) -> Vec<u8> {
+        for b in text {
+            if s.write_all(&[*b]).await.is_err() {
+                break;
+            }
+            tokio::time::sleep(pause).await;
+        }
+        let mut replies = Vec::new();
+        let _ = s.read_to_end(&mut replies).await;
+        replies
+    }
+
+    #[tokio::test]
+    async fn a_dripping_sender_loses_control_at_the_statement_limit() {
+        let h = harness_with(Limits {
+            statement_timeout: Duration::from_millis(300),
+            sender_idle_timeout: Duration::from_secs(5),
+            ..Limits::default()
+        });
+        let (snd_a, snd_b) = duplex(1024);
+        let (ctl_a, ctl_b) = duplex(1024);
+        let started = Instant::now();
+        // The third statement takes 40 bytes at 10 ms each: 0.4 s > 0.3 s.
+        let text = [
+            &declarations(2)[..],
+            b"  VAR num slow := 1000000000000000000000;\n",
+        ]
+        .concat();
+        let (report, got, replies) =
+            tokio::join!(relay(snd_b, ctl_a, h.ctx), controller(ctl_b, None), async {
+                let (first, rest) = text.split_at(declarations(2).len());
+                let mut snd_a = snd_a;
+                snd_a.write_all(first).await.unwrap();
+                dripping(snd_a, rest, Duration::from_millis(10)).await
+            },);
+        let took = started.elapsed();
+        assert_eq!(report.end, End::StatementTimeout { after_line: 2 });
+        assert!(took < Duration::from_secs(2), "{took:?}");
+        assert_eq!(got, declarations(2));
+        let replies = String::from_utf8(replies).unwrap();
+        assert!(
+            replies.ends_with(
+                "ABSCOMP ERR 2 sender-timeout: a statement was not finished within 0 s of its \
+                 first byte; forwarded through line 2\n"
+            ),
+            "{replies}"
+        );
+    }
+
+    #[tokio::test]
+    async fn a_slow_sender_that_finishes_its_statements_keeps_control() {
+        // One line every 40 ms for 0.8 s, the statement limit 300 ms: each line is done
+        // well within it, though the whole program takes longer.
+        let h = harness_with(Limits {
+            statement_timeout: Duration::from_millis(300),
+            ..Limits::default()
+        });
+        let (mut snd_a, snd_b) = duplex(1024);
+        let (ctl_a, ctl_b) = duplex(1024);
+        let program = declarations(20);
+        let (report, got, _) =
+            tokio::join!(relay(snd_b, ctl_a, h.ctx), controller(ctl_b, None), async {
+                for line in program.split_inclusive(|b| *b == b'\n') {
+                    snd_a.write_all(line).await.unwrap();
+                    tokio::time::sleep(Duration::from_millis(40)).await;
+                }
+                snd_a.shutdown().await.unwrap();
+                let mut r = Vec::new();
+                snd_a.read_to_end(&mut r).await.unwrap();
+                r
+            },);
+        assert_eq!(report.end, End::Completed);
+        assert_eq!(got, program);
+    }
+
+    #[tokio::test]
+    async fn a_silent_sender_loses_control_at_the_idle_limit() {
+        let h = harness_with(Limits {
+            sender_idle_timeout: Duration::from_millis(200),
+            ..Limits::default()
+        });
+        let (mut snd_a, snd_b) = duplex(1024);
+        let (ctl_a, ctl_b) = duplex(1024);
+        let (report, got, replies) =
+            tokio::join!(relay(snd_b, ctl_a, h.ctx), controller(ctl_b, None), async {
+                snd_a.write_all(&declarations(1)).await.unwrap();
+                let mut r = Vec::new();
+                snd_a.read_to_end(&mut r).await.unwrap();
+                r
+            },);
+        assert_eq!(report.end, End::SenderIdle { after_line: 1 });
+        assert_eq!(got, declarations(1));
+        assert!(String::from_utf8(replies).unwrap().ends_with(
+            "ABSCOMP ERR 1 sender-timeout: no data for 0 s; forwarded through line 1\n"
+        ));
+    }
+
+    #[tokio::test]
+    async fn an_end_after_a_controller_err_is_not_completed() {
+        let h = harness_with(Limits::default());
+        let (mut snd_a, snd_b) = duplex(1024);
+        let (ctl_a, mut ctl_b) = duplex(1024);
+        let (report, _, replies) = tokio::join!(
+            relay(snd_b, ctl_a, h.ctx),
+            async move {
+                let mut got = Vec::new();
+                ctl_b.read_to_end(&mut got).await.unwrap();
+                ctl_b
+                    .write_all(b"ACK 1 1\nERR 2 joint-limit: joint 2 = 111\nDONE 1\n")
+                    .await
+                    .unwrap();
+                got
+            },
+            async {
+                snd_a.write_all(&declarations(3)).await.unwrap();
+                snd_a.shutdown().await.unwrap();
+                let mut r = Vec::new();
+                snd_a.read_to_end(&mut r).await.unwrap();
+                r
+            },
+        );
+        assert_eq!(
+            report.end,
+            End::ControllerError {
+                line: 2,
+                reply: "ERR 2 joint-limit: joint 2 = 111".into()
+            }
+        );
+        assert_eq!(report.end.kind(), "controller-error");
+        assert_eq!(
+            report.end.to_string(),
+            "everything was forwarded, but the controller stopped at line 2: ERR 2 \
+             joint-limit: joint 2 = 111"
+        );
+        // The sender reads the controller's lines unchanged and no daemon line.
+        assert_eq!(
+            String::from_utf8(replies).unwrap(),
+            "ACK 1 1\nERR 2 joint-limit: joint 2 = 111\nDONE 1\n"
+        );
+    }
+
+    #[test]
+    fn the_sender_clock_ages_the_oldest_byte_not_yet_forwarded() {
+        let mut c = SenderClock::new(Duration::from_millis(3200));
+        assert_eq!(c.age(0), None);
+        c.waited(Duration::from_millis(500));
+        c.arrived(10); // bytes 0..10 at 500 ms
+        c.waited(Duration::from_millis(50));
+        c.arrived(5); // 10..15 at 550 ms: within the 100 ms window, shares 500 ms
+        c.waited(Duration::from_millis(200));
+        c.arrived(5); // 15..20 at 750 ms
+        assert_eq!(c.age(0), Some(Duration::from_millis(250)));
+        assert_eq!(
+            c.age(12),
+            Some(Duration::from_millis(250)),
+            "an earlier time, never later"
+        );
+        assert_eq!(c.age(15), Some(Duration::ZERO));
+        assert_eq!(c.age(20), None, "everything was forwarded");
+        assert!(c.arrivals.is_empty());
+    }
+
+    #[test]
+    fn every_end_has_a_word_and_a_sentence() {
+        let ends = [
+            End::Completed,
+            End::Refused {
+                line: 3,
+                reason: "x".into(),
+            },
+            End::LineTooLong { line: 2 },
+            End::Audit {
+                line: 4,
+                reason: "disk full".into(),
+            },
+            End::SenderLost {
+                after_line: 1,
+                reason: "reset".into(),
+            },
+            End::SenderIdle { after_line: 1 },
+            End::StatementTimeout { after_line: 1 },
+            End::ControllerLost {
+                after_line: 1,
+                reason: "closed".into(),
+            },
+            End::ControllerStalled { after_line: 1 },
+            End::ControllerError {
+                line: 5,
+                reply: "ERR 5 motion: 50".into(),
+            },
+            End::Shutdown { after_line: 9 },
+            End::Unreachable {
+                reason: "cannot connect".into(),
+            },
+        ];
+        let words: std::collections::HashSet<_> = ends.iter().map(End::kind).collect();
+        assert_eq!(words.len(), ends.len());
+        for e in &ends {
+            let text = e.to_string();
+            assert!(!text.contains('{') && !text.is_empty(), "{text}");
+        }
+        assert_eq!(
+            End::LineTooLong { line: 2 }.to_string(),
+            "line 2 is longer than the line limit; nothing from it on was forwarded"
+        );
     }
 }
