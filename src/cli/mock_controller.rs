@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
-use tokio::net::TcpListener;
+use tokio::net::{TcpListener, TcpSocket};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio_util::sync::CancellationToken;
 
@@ -36,6 +36,10 @@ pub struct Args {
     /// Wait this long before each acknowledgement, milliseconds.
     #[arg(long, default_value_t = 0)]
     ack_delay_ms: u64,
+    /// Receive buffer of each connection (SO_RCVBUF), bytes, as small as a real
+    /// controller's: the daemon then meets backpressure as on a robot link.
+    #[arg(long)]
+    recv_buffer_bytes: Option<u32>,
     /// Append every byte received to this file.
     #[arg(long)]
     capture: Option<PathBuf>,
@@ -71,8 +75,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .build()
         .context("starting the async runtime")?;
     runtime.block_on(async {
-        let listener = TcpListener::bind(&args.listen)
-            .await
+        let listener = bind(&args.listen, args.recv_buffer_bytes)
             .with_context(|| format!("cannot listen on {}", args.listen))?;
         let shutdown = CancellationToken::new();
         let mut term = signal(SignalKind::terminate())?;
@@ -90,4 +93,23 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .context("mock controller")?;
         Ok(ExitCode::SUCCESS)
     })
+}
+
+/// Listens on `addr`; accepted connections inherit `recv_buffer_bytes` as their receive
+/// buffer (the kernel may round it up).
+fn bind(addr: &str, recv_buffer_bytes: Option<u32>) -> Result<TcpListener> {
+    let addr: std::net::SocketAddr = addr
+        .parse()
+        .with_context(|| format!("`{addr}` is not IP:PORT"))?;
+    let socket = if addr.is_ipv4() {
+        TcpSocket::new_v4()?
+    } else {
+        TcpSocket::new_v6()?
+    };
+    socket.set_reuseaddr(true)?;
+    if let Some(n) = recv_buffer_bytes {
+        socket.set_recv_buffer_size(n)?;
+    }
+    socket.bind(addr)?;
+    Ok(socket.listen(1024)?)
 }

@@ -5,4 +5,7 @@ pub mod daemon;
 pub mod params;
 pub mod timestamp;
 
-pub use params::{sha256_hex, Anchor, Identification, ParamFile, ParamFileError};
+pub use params::{
+    content_sha256, sha256_hex, with_content_sha256, Anchor, Identification, ParamFile,
+    ParamFileError,
+};

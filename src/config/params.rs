@@ -38,6 +38,11 @@ pub struct ParamFile {
 #[derive(Clone, Debug, PartialEq, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Identification {
+    /// SHA-256 (hex) of the file's bytes without the line that holds this key: written
+    /// first by `abscomp identify`, checked by every loader when present, so that a file
+    /// cut short or edited since is refused ([`content_sha256`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub content_sha256: Option<String>,
     /// When the file was written, RFC 3339 UTC.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub created_utc: Option<String>,
@@ -126,18 +131,75 @@ pub enum ParamFileError {
         /// What is wrong.
         message: String,
     },
+    /// The file carries a content checksum that its content does not match: it was cut
+    /// short while being written, or edited after `abscomp identify` wrote it.
+    #[error(
+        "parameter file {path}: its content does not match identification.content_sha256 \
+         ({message}); the file was cut short or edited: write it again with abscomp identify \
+         (or, for a deliberate edit, delete the content_sha256 line)"
+    )]
+    Checksum {
+        /// The file.
+        path: String,
+        /// What differs.
+        message: String,
+    },
+}
+
+/// The key of the content checksum, in `[identification]`.
+pub const CONTENT_SHA256_KEY: &str = "content_sha256";
+
+/// Whether `line` assigns the content checksum (`content_sha256 = …`, spaces allowed).
+fn is_checksum_line(line: &[u8]) -> bool {
+    let t = line.trim_ascii_start();
+    t.strip_prefix(CONTENT_SHA256_KEY.as_bytes())
+        .is_some_and(|rest| rest.trim_ascii_start().starts_with(b"="))
+}
+
+/// The content checksum of a parameter file's bytes: SHA-256 (hex) of the bytes without
+/// the lines that assign `content_sha256` (each with its line ending), and how many such
+/// lines there were.
+pub fn content_sha256(bytes: &[u8]) -> (String, usize) {
+    let mut hasher = Sha256::new();
+    let mut found = 0;
+    for line in bytes.split_inclusive(|b| *b == b'\n') {
+        if is_checksum_line(line) {
+            found += 1;
+        } else {
+            hasher.update(line);
+        }
+    }
+    let digest = hasher.finalize();
+    (digest.iter().map(|b| format!("{b:02x}")).collect(), found)
+}
+
+/// `text` (a parameter file without a content checksum, with an `[identification]`
+/// section) with `content_sha256 = "<hex>"` as the first line of that section.
+pub fn with_content_sha256(text: &str) -> String {
+    let (sha, _) = content_sha256(text.as_bytes());
+    let header = "[identification]\n";
+    let line = format!("{CONTENT_SHA256_KEY} = \"{sha}\"\n");
+    match text.find(header) {
+        Some(at) => {
+            let at = at + header.len();
+            format!("{}{line}{}", &text[..at], &text[at..])
+        }
+        None => format!("{header}{line}{text}"),
+    }
 }
 
 #[derive(Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct RawFile {
+    // First, so that its content checksum comes first in the file: a file cut anywhere
+    // after it no longer matches it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    identification: Option<Identification>,
     errors: RawErrors,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     tool: Option<RawTool>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     robot: Option<RawRobot>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    identification: Option<Identification>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     anchor: Option<Anchor>,
 }
@@ -208,6 +270,26 @@ impl ParamFile {
             message: e.to_string(),
         })?;
         let mut file = raw.validate(origin)?;
+        if let Some(want) = file
+            .identification
+            .as_ref()
+            .and_then(|i| i.content_sha256.as_deref())
+        {
+            let checksum = |message: String| ParamFileError::Checksum {
+                path: origin.to_string(),
+                message,
+            };
+            let (got, lines) = content_sha256(bytes);
+            if lines != 1 {
+                return Err(checksum(format!(
+                    "{lines} lines assign {CONTENT_SHA256_KEY}; expected exactly one, \
+                     `{CONTENT_SHA256_KEY} = \"<hex>\"` on a line of its own"
+                )));
+            }
+            if !want.eq_ignore_ascii_case(&got) {
+                return Err(checksum(format!("recorded {want}, content {got}")));
+            }
+        }
         file.sha256 = sha256_hex(bytes);
         Ok(file)
     }
@@ -223,13 +305,13 @@ impl ParamFile {
                 dtheta_rad: e.dtheta_rad.to_vec(),
                 dbeta_rad: e.dbeta_rad,
             },
+            identification: self.identification.clone(),
             tool: Some(RawTool {
                 x_mm: self.tool_mm[0],
                 y_mm: self.tool_mm[1],
                 z_mm: self.tool_mm[2],
             }),
             robot: self.robot_model.clone().map(|model| RawRobot { model }),
-            identification: self.identification.clone(),
             anchor: self.anchor,
         };
         let body = toml::to_string(&raw).unwrap_or_default();
@@ -421,6 +503,31 @@ z_mm = 17.8109
         );
         let e = err(&ISSUE_FILE.replace("3e-4, 2e-4, 5e-4", "3e-4, 0.2, 5e-4"));
         assert!(e.contains("errors.dalpha_rad[4]"), "{e}");
+    }
+
+    #[test]
+    fn a_content_checksum_is_checked_when_present() {
+        let signed = with_content_sha256(&format!("[identification]\nposes = 3\n{ISSUE_FILE}"));
+        let p = ParamFile::from_bytes(signed.as_bytes(), "p.toml").unwrap();
+        let sha = p.identification.unwrap().content_sha256.unwrap();
+        assert_eq!(sha.len(), 64);
+        // A line removed, a value changed, the line given twice: each refused.
+        for bad in [
+            signed.replace("x_mm = 0.0\n", ""),
+            signed.replace("17.8109", "17.8"),
+            signed.replace(
+                "poses = 3\n",
+                // A second assignment inside a multi-line string: ambiguous.
+                &format!("poses = 3\nnotes = \"\"\"\ncontent_sha256 = \"{sha}\"\n\"\"\"\n"),
+            ),
+        ] {
+            let e = err(&bad);
+            assert!(e.contains("identification.content_sha256"), "{e}");
+        }
+        // Spacing around `=` is the key's still; its checksum line is the one left out.
+        let spaced = signed.replace("content_sha256 = ", "  content_sha256   =  ");
+        assert!(ParamFile::from_bytes(spaced.as_bytes(), "p").is_ok());
+        assert_eq!(content_sha256(spaced.as_bytes()).1, 1);
     }
 
     #[test]

@@ -365,7 +365,7 @@ fn log_end(report: &Report) {
         bytes_forwarded = report.bytes_forwarded,
         targets_rewritten = report.targets_rewritten,
         reply_bytes = report.reply_bytes,
-        end = report.end.kind(),
+        end = %report.end.kind(),
         detail = %report.end,
         "session ended"
     );

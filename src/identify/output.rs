@@ -6,7 +6,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::SystemTime;
 
-use crate::config::{ParamFile, ParamFileError};
+use crate::config::{with_content_sha256, ParamFile, ParamFileError};
 
 /// Why an output file was not written.
 #[derive(Debug, thiserror::Error)]
@@ -58,9 +58,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Writes a parameter file after checking that its text loads back unchanged.
+/// Writes a parameter file after checking that its text loads back unchanged. The file
+/// carries `[identification] content_sha256` first (`config/README.md`): a copy cut short
+/// or edited later is refused by every loader.
 pub fn write_param_file(path: &Path, params: &ParamFile) -> Result<(), OutputError> {
-    let text = params.to_toml_string();
+    let mut params = params.clone();
+    params
+        .identification
+        .get_or_insert_with(Default::default)
+        .content_sha256 = None;
+    let text = with_content_sha256(&params.to_toml_string());
     let shown = path.display().to_string();
     let back =
         ParamFile::from_bytes(text.as_bytes(), &shown).map_err(|source| OutputError::Invalid {
@@ -114,6 +121,46 @@ mod tests {
         assert_eq!(back.errors, ParamFile::paper_table_ii().errors);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn the_written_file_carries_its_content_checksum_first_and_a_cut_copy_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.toml");
+        let mut params = ParamFile::paper_table_ii();
+        params.tool_mm = [0.0, 0.0, 17.8109];
+        write_param_file(&p, &params).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        let first_key = text
+            .lines()
+            .find(|l| !l.starts_with('#') && !l.starts_with('['))
+            .unwrap();
+        assert!(first_key.starts_with("content_sha256 = \""), "{text}");
+        let back = ParamFile::load(&p).unwrap();
+        let recorded = back.identification.unwrap().content_sha256.unwrap();
+        let without: String = text
+            .split_inclusive('\n')
+            .filter(|l| !l.starts_with("content_sha256"))
+            .collect();
+        assert_eq!(recorded, crate::config::sha256_hex(without.as_bytes()));
+        // Cut inside the last number: still valid TOML (z_mm = 17), refused.
+        let cut = &text[..text.find("17.8109").unwrap() + 2];
+        assert!(toml::from_str::<toml::Value>(cut).is_ok());
+        let e = ParamFile::from_bytes(cut.as_bytes(), "cut.toml").unwrap_err();
+        assert!(e.to_string().contains("content_sha256"), "{e}");
+        // An edit is refused the same way; without the line the file loads.
+        let edited = text.replace("17.8109", "17.8108");
+        assert!(ParamFile::from_bytes(edited.as_bytes(), "e.toml").is_err());
+        let unchecked: String = edited
+            .split_inclusive('\n')
+            .filter(|l| !l.starts_with("content_sha256"))
+            .collect();
+        assert_eq!(
+            ParamFile::from_bytes(unchecked.as_bytes(), "u.toml")
+                .unwrap()
+                .tool_mm[2],
+            17.8108
+        );
     }
 
     #[test]

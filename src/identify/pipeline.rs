@@ -586,6 +586,8 @@ impl Identified {
             );
         }
         p.identification = Some(Identification {
+            // Added when the file is written (identify::output::write_param_file).
+            content_sha256: None,
             created_utc: provenance.created_utc.clone(),
             abscomp_version: Some(env!("CARGO_PKG_VERSION").to_string()),
             input_file: provenance.input_file.clone(),
