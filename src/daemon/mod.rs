@@ -7,11 +7,13 @@
 //! - [`server`]: the accept loop ([`server::run`]): allow list, exclusive control (one
 //!   sender at a time), the upstream connection per session, clean stop.
 //! - [`session`]: one session, generic over its two byte streams: the uplink through the
-//!   RAPID rewriter ([`crate::rapid::StreamRewriter`]) with backpressure, the downlink
+//!   RAPID rewriter ([`crate::rapid::StreamRewriter`]) in bounded runs with backpressure and
+//!   exact accounting of what the controller accepted, the time limits, the downlink
 //!   unchanged, half-close and the last line.
 //! - [`codec`]: the raw line codec (endings kept, length limit).
 //! - [`reload`]: the parameter file in force, swapped whole on SIGHUP.
-//! - [`audit`]: the audit log, one JSON line per rewritten target.
+//! - [`audit`]: the audit log, one JSON line per rewritten target and a closing record per
+//!   session; cut back on a failed write, reopened on SIGHUP.
 //! - [`allow`]: the CIDR allow list.
 //! - [`reply`]: the daemon's own lines to the sender (`ABSCOMP ERR …`).
 //!
