@@ -7,8 +7,8 @@
 //! closed, the first is unaffected.
 //!
 //! Refusals (busy, denied) are answered at once, in the accept loop, whatever their number:
-//! the line is written without waiting (a new connection's send buffer always takes it)
-//! and the connection half-closed. Then each lingers in a small task that reads and drops
+//! the line is written by one non-blocking system call (a new connection's send buffer
+//! always takes it) and the connection half-closed. Then each lingers in a small task that reads and drops
 //! what the peer still sends, for at most [`CLOSE_LINGER`], so that closing does not reset
 //! the connection before the peer read its line; at most [`MAX_LINGERING_REFUSALS`] linger
 //! at once, and a new one ends the oldest. The cost of a refused connection is bounded:
@@ -19,6 +19,7 @@
 //! millisecond apart.
 
 use std::collections::VecDeque;
+use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime};
@@ -251,15 +252,23 @@ fn refuse(
     span: tracing::Span,
 ) {
     // A new connection's send buffer is empty: the line goes in whole or the peer is gone.
-    match stream.try_write(line.as_bytes()) {
+    // Written by a plain system call (tokio's readiness of a connection just accepted may
+    // not be known yet), then half-closed; handed back to tokio for the linger.
+    let Ok(plain) = stream.into_std() else {
+        return;
+    };
+    match (&plain).write(line.as_bytes()) {
         Ok(n) if n == line.len() => {}
         _ => return,
     }
+    let _ = plain.shutdown(std::net::Shutdown::Write);
+    let Ok(stream) = TcpStream::from_std(plain) else {
+        return;
+    };
     let stop = lingering.admit();
     tracker.spawn(
         async move {
             let mut stream = stream;
-            let _ = stream.shutdown().await;
             let mut scratch = [0u8; REFUSAL_SCRATCH_BYTES];
             let _ = timeout(CLOSE_LINGER, async {
                 loop {

@@ -390,6 +390,11 @@ where
     let (up_end, down) = tokio::join!(
         async {
             let end = up.run(&mut sender_r, &mut ctrl_w, &gone, &shared).await;
+            // The wait for the controller's last answers starts now, unless it had stalled
+            // already (then the downlink takes only what has arrived).
+            if !matches!(end, UpEnd::Failed(End::ControllerStalled { .. })) {
+                shared.progress();
+            }
             // A half-close never waits on the controller (it is one system call).
             let _ = ctrl_w.shutdown().await;
             up_done.cancel();
@@ -833,6 +838,11 @@ impl Uplink {
         let idle = self.ctx.limits.controller_idle_timeout;
         let mut stopping = self.ctx.shutdown.is_cancelled();
         let mut at = 0;
+        if !self.out.is_empty() {
+            // The daemon waits on the controller from now: the time it spent waiting for
+            // the sender is no stall of the controller's.
+            shared.progress();
+        }
         while at < self.out.len() {
             let mut deadline = shared.stalled_at(idle);
             if stopping {
@@ -1715,6 +1725,35 @@ ENDMODULE";
             String::from_utf8(replies).unwrap(),
             "ACK 1 1\nERR 2 joint-limit: joint 2 = 111\nDONE 1\n"
         );
+    }
+
+    #[tokio::test]
+    async fn time_spent_waiting_for_the_sender_is_no_stall_of_the_controllers() {
+        // The sender pauses 400 ms before it half-closes, twice the controller limit; the
+        // controller answers 50 ms after the end of the stream: that is no stall.
+        let h = harness_with(Limits {
+            controller_idle_timeout: Duration::from_millis(200),
+            ..Limits::default()
+        });
+        let (mut snd_a, snd_b) = duplex(1024);
+        let (ctl_a, mut ctl_b) = duplex(1024);
+        let (report, _, _) = tokio::join!(
+            relay(snd_b, ctl_a, h.ctx),
+            async move {
+                let mut got = Vec::new();
+                ctl_b.read_to_end(&mut got).await.unwrap();
+                tokio::time::sleep(Duration::from_millis(50)).await;
+                ctl_b.write_all(b"DONE 0\n").await.unwrap();
+            },
+            async {
+                snd_a.write_all(&declarations(2)).await.unwrap();
+                tokio::time::sleep(Duration::from_millis(400)).await;
+                snd_a.shutdown().await.unwrap();
+                let mut r = Vec::new();
+                snd_a.read_to_end(&mut r).await.unwrap();
+            },
+        );
+        assert_eq!(report.end, End::Completed);
     }
 
     #[test]
