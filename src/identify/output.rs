@@ -4,9 +4,9 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
 
-use crate::config::{ParamFile, ParamFileError};
+use crate::config::{with_content_sha256, ParamFile, ParamFileError};
 
 /// Why an output file was not written.
 #[derive(Debug, thiserror::Error)]
@@ -58,9 +58,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Writes a parameter file after checking that its text loads back unchanged.
+/// Writes a parameter file after checking that its text loads back unchanged. The file
+/// carries `[identification] content_sha256` first (`config/README.md`): a copy cut short
+/// or edited later is refused by every loader.
 pub fn write_param_file(path: &Path, params: &ParamFile) -> Result<(), OutputError> {
-    let text = params.to_toml_string();
+    let mut params = params.clone();
+    params
+        .identification
+        .get_or_insert_with(Default::default)
+        .content_sha256 = None;
+    let text = with_content_sha256(&params.to_toml_string());
     let shown = path.display().to_string();
     let back =
         ParamFile::from_bytes(text.as_bytes(), &shown).map_err(|source| OutputError::Invalid {
@@ -79,21 +86,10 @@ pub fn write_param_file(path: &Path, params: &ParamFile) -> Result<(), OutputErr
     write_atomic(path, text.as_bytes())
 }
 
-/// `time` as RFC 3339 UTC with whole seconds, e.g. `2024-05-01T12:00:00Z`.
+/// `time` as RFC 3339 UTC with whole seconds, e.g. `2024-05-01T12:00:00Z`
+/// ([`crate::config::timestamp`]).
 pub fn rfc3339_utc(time: SystemTime) -> String {
-    let secs = time
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_secs() as i64)
-        .unwrap_or(0);
-    let days = secs.div_euclid(86_400);
-    let rem = secs.rem_euclid(86_400);
-    let (y, m, d) = civil_from_days(days);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        (rem / 60) % 60,
-        rem % 60
-    )
+    crate::config::timestamp::rfc3339_utc_seconds(time)
 }
 
 /// The current time as RFC 3339 UTC.
@@ -101,24 +97,10 @@ pub fn now_rfc3339() -> String {
     rfc3339_utc(SystemTime::now())
 }
 
-/// Year, month, day of a count of days since 1970-01-01 (H. Hinnant's civil_from_days).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (y, m, d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::Duration;
+    use std::time::{Duration, UNIX_EPOCH};
 
     #[test]
     fn known_dates() {
@@ -139,6 +121,46 @@ mod tests {
         assert_eq!(back.errors, ParamFile::paper_table_ii().errors);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn the_written_file_carries_its_content_checksum_first_and_a_cut_copy_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("p.toml");
+        let mut params = ParamFile::paper_table_ii();
+        params.tool_mm = [0.0, 0.0, 17.8109];
+        write_param_file(&p, &params).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        let first_key = text
+            .lines()
+            .find(|l| !l.starts_with('#') && !l.starts_with('['))
+            .unwrap();
+        assert!(first_key.starts_with("content_sha256 = \""), "{text}");
+        let back = ParamFile::load(&p).unwrap();
+        let recorded = back.identification.unwrap().content_sha256.unwrap();
+        let without: String = text
+            .split_inclusive('\n')
+            .filter(|l| !l.starts_with("content_sha256"))
+            .collect();
+        assert_eq!(recorded, crate::config::sha256_hex(without.as_bytes()));
+        // Cut inside the last number: still valid TOML (z_mm = 17), refused.
+        let cut = &text[..text.find("17.8109").unwrap() + 2];
+        assert!(toml::from_str::<toml::Value>(cut).is_ok());
+        let e = ParamFile::from_bytes(cut.as_bytes(), "cut.toml").unwrap_err();
+        assert!(e.to_string().contains("content_sha256"), "{e}");
+        // An edit is refused the same way; without the line the file loads.
+        let edited = text.replace("17.8109", "17.8108");
+        assert!(ParamFile::from_bytes(edited.as_bytes(), "e.toml").is_err());
+        let unchecked: String = edited
+            .split_inclusive('\n')
+            .filter(|l| !l.starts_with("content_sha256"))
+            .collect();
+        assert_eq!(
+            ParamFile::from_bytes(unchecked.as_bytes(), "u.toml")
+                .unwrap()
+                .tool_mm[2],
+            17.8108
+        );
     }
 
     #[test]
