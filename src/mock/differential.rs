@@ -97,6 +97,25 @@ pub fn check(
             Event::Finding(_) => findings += 1,
         }
     }
+    let (moves_deg, controller_error) = execute(&forwarded, &compensated, chunk, limits_deg)?;
+    Ok(Outcome {
+        forwarded,
+        moves_deg,
+        compensated: compensated.len(),
+        findings,
+        refused,
+        controller_error,
+    })
+}
+
+/// Runs `forwarded` through the interpreter in chunks of `chunk` bytes: the joints of every
+/// move, each of which must be among `compensated`, and whether it stopped with an error.
+pub fn execute(
+    forwarded: &[u8],
+    compensated: &[[f64; 6]],
+    chunk: usize,
+    limits_deg: [(f64, f64); 6],
+) -> Result<(Vec<[f64; 6]>, bool), Box<Violation>> {
     let mut it = Interpreter::new(limits_deg);
     let mut actions = Vec::new();
     for part in forwarded.chunks(chunk.max(1)) {
@@ -118,7 +137,7 @@ pub fn check(
                         n,
                         line,
                         q_deg,
-                        forwarded,
+                        forwarded: forwarded.to_vec(),
                     }));
                 }
                 moves_deg.push(q_deg);
@@ -126,14 +145,7 @@ pub fn check(
             Action::Error { .. } => controller_error = true,
         }
     }
-    Ok(Outcome {
-        forwarded,
-        moves_deg,
-        compensated: compensated.len(),
-        findings,
-        refused,
-        controller_error,
-    })
+    Ok((moves_deg, controller_error))
 }
 
 /// Pieces of RAPID a generated program is made of: well-formed and broken framing lines,
@@ -268,6 +280,22 @@ mod tests {
             "zero errors: the moves are the raw ones"
         );
         assert_ne!(out.moves_deg, raw_moves, "Table II moves them");
+    }
+
+    #[test]
+    fn a_move_that_was_not_compensated_is_a_violation() {
+        let limits = RobotModel::irb120().limits_deg;
+        let raw = b"MoveAbsJ [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n";
+        let v = execute(raw, &[], 3, limits).unwrap_err();
+        assert_eq!(
+            (v.n, v.line, v.q_deg),
+            (1, 1, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        );
+        assert!(v.to_string().contains("never compensated"));
+        // The same move, on record, passes.
+        let (moves, error) = execute(raw, &[[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]], 3, limits).unwrap();
+        assert_eq!(moves.len(), 1);
+        assert!(!error);
     }
 
     #[test]

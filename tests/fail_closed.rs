@@ -1,0 +1,285 @@
+//! Fail closed by construction: whatever the controller side executes as a move was
+//! compensated and audited. The cases that once let raw moves through (a stray bracket on
+//! a framing line, a `%` line, a missing `;`, two targets in one MoveAbsJ, Cartesian
+//! moves, non-finite axes), in memory and through `abscomp serve` into the mock under both
+//! policies, and a differential proptest of the daemon's reader against the mock's.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+mod daemon_support;
+
+use abscomp::compensate::{Compensator, Settings};
+use abscomp::config::ParamFile;
+use abscomp::kinematics::RobotModel;
+use abscomp::mock::differential::{check, program_from_choices};
+use abscomp::rapid::{rewrite_all, FindingKind, Policy, RewriteErrorKind, RewriteOptions};
+use daemon_support::*;
+use proptest::prelude::*;
+
+const J: &str = "[[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+const K: &str = "[[15,25,35,5,45,5],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+
+/// What a case must give under `reject`.
+#[derive(Clone, Copy, Debug)]
+enum Want {
+    /// Refused as malformed (under both policies) at this line.
+    Malformed(u64),
+    /// A finding of this kind at this line (refused under `reject`, warned under `warn`).
+    Finding(FindingKind, u64),
+    /// Passes, with this many targets compensated.
+    Passes(usize),
+}
+
+/// The cases of the issue, each a whole program (ours).
+fn cases() -> Vec<(&'static str, String, Want)> {
+    vec![
+        (
+            "PROC line with an unbalanced `(`",
+            format!("MODULE M\nPROC main(\nMoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
+            Want::Malformed(2),
+        ),
+        (
+            "header with a stray `[`",
+            format!(
+                "%%%\n  VERSION:1 [\n%%%\nMODULE M\nPROC main()\nMoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"
+            ),
+            Want::Passes(1),
+        ),
+        (
+            "a `%(` line in the middle",
+            format!("MODULE M\nPROC main()\n%(\nMoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
+            Want::Malformed(4),
+        ),
+        (
+            "MODULE line with `{`",
+            format!("MODULE M{{\nPROC main()\nMoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
+            Want::Malformed(1),
+        ),
+        (
+            "ENDPROC with `(`",
+            format!(
+                "MODULE M\nPROC a()\nENDPROC (\nPROC main()\nMoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"
+            ),
+            Want::Malformed(3),
+        ),
+        (
+            "PROC j{ after a declaration of j",
+            format!(
+                "MODULE M\nCONST jointtarget j := {J};\nPROC j{{\nMoveAbsJ {K}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"
+            ),
+            Want::Malformed(3),
+        ),
+        (
+            "CONST; then PROC(",
+            "CONST;\nPROC(\nMoveAbsJ[[8,6,2,2,3,2],[9,9,9,9,9,9]],;\n".to_string(),
+            Want::Malformed(1),
+        ),
+        (
+            "a missing `;` between two moves",
+            format!(
+                "MODULE M\nPROC main()\nMoveAbsJ {J}, v100, fine, tool0\nMoveAbsJ {K}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"
+            ),
+            Want::Malformed(4),
+        ),
+        (
+            "two targets in one MoveAbsJ",
+            format!("MODULE M\nPROC main()\nMoveAbsJ {J} {K}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
+            Want::Malformed(3),
+        ),
+        (
+            "a named and an inline Cartesian move",
+            "MODULE M\nCONST robtarget p10 := [[600,0,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]];\nPROC main()\nMoveL p10, v100, z10, tool0;\nMoveJ [[600,50,400],[0,0,1,0],[0,0,0,0],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, z10, tool0;\nENDPROC\nENDMODULE\n".to_string(),
+            Want::Finding(FindingKind::UncompensatedMotion, 4),
+        ),
+        (
+            "external axes beyond a double",
+            "MODULE M\nPROC main()\nMoveAbsJ [[10,20,30,0,40,0],[1e400,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\nENDPROC\nENDMODULE\n".to_string(),
+            Want::Malformed(3),
+        ),
+        (
+            "a compact IF with its move on the next line",
+            format!("MODULE M\nPROC main()\nIF bReady\n  MoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
+            Want::Finding(FindingKind::ControlFlow, 3),
+        ),
+    ]
+}
+
+fn comp() -> Compensator {
+    Compensator::new(
+        &RobotModel::irb120(),
+        &ParamFile::paper_table_ii(),
+        Settings::default(),
+    )
+}
+
+fn opts(policy: Policy) -> RewriteOptions {
+    RewriteOptions {
+        policy,
+        ..RewriteOptions::default()
+    }
+}
+
+#[test]
+fn every_case_is_refused_or_compensated_in_memory_under_both_policies() {
+    let c = comp();
+    let limits = RobotModel::irb120().limits_deg;
+    for (what, program, want) in cases() {
+        for policy in [Policy::Reject, Policy::Warn] {
+            let result = rewrite_all(program.as_bytes(), &c, opts(policy));
+            match (want, policy, &result) {
+                (Want::Malformed(line), _, Err(e)) => {
+                    assert!(
+                        matches!(e.kind, RewriteErrorKind::Malformed(_)),
+                        "{what}: {e}"
+                    );
+                    assert_eq!(e.line, line, "{what}: {e}");
+                }
+                (Want::Finding(kind, line), Policy::Reject, Err(e)) => {
+                    assert!(
+                        matches!(&e.kind, RewriteErrorKind::Finding(k, _) if *k == kind),
+                        "{what}: {e}"
+                    );
+                    assert_eq!(e.line, line, "{what}: {e}");
+                }
+                (Want::Finding(kind, line), Policy::Warn, Ok(out)) => {
+                    assert!(out.findings >= 1, "{what}");
+                    assert!(
+                        out.events.iter().any(|e| matches!(e,
+                            abscomp::rapid::Event::Finding(f) if f.kind == kind && f.line == line)),
+                        "{what}: {:?}",
+                        out.events
+                    );
+                }
+                (Want::Passes(n), _, Ok(out)) => {
+                    assert_eq!(out.rewritten as usize, n, "{what}");
+                }
+                _ => panic!("{what} under {policy:?}: {result:?}"),
+            }
+            // Whatever was forwarded, the controller side executes no raw move.
+            for chunk in [1, 7, program.len()] {
+                check(program.as_bytes(), &c, opts(policy), chunk, limits)
+                    .unwrap_or_else(|v| panic!("{what} under {policy:?}: {v}"));
+            }
+        }
+    }
+}
+
+/// The joints every audit record of `audit` wrote, degrees.
+fn audited(audit: &std::path::Path) -> Vec<[f64; 6]> {
+    let text = std::fs::read_to_string(audit).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["record"] == "target")
+        .map(|v| {
+            let mut q = [f64::NAN; 6];
+            for (k, x) in v["new_rax"].as_array().unwrap().iter().enumerate() {
+                q[k] = match x {
+                    serde_json::Value::String(s) => s.parse().unwrap(),
+                    other => other.as_f64().unwrap(),
+                };
+            }
+            q
+        })
+        .collect()
+}
+
+#[test]
+fn every_case_through_serve_into_the_mock_moves_only_audited_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = params("paper-table-ii.toml");
+    for policy in ["reject", "warn"] {
+        let ledger_path = dir.path().join(format!("ledger-{policy}.csv"));
+        let audit = dir.path().join(format!("audit-{policy}.jsonl"));
+        let mock = Proc::mock(&[
+            "--truth",
+            p.to_str().unwrap(),
+            "--record",
+            ledger_path.to_str().unwrap(),
+        ]);
+        let daemon = Proc::daemon(
+            mock.addr,
+            &[
+                "--params",
+                p.to_str().unwrap(),
+                "--audit-log",
+                audit.to_str().unwrap(),
+                "--policy",
+                policy,
+            ],
+        );
+        let mut expected_moves = 0;
+        for (what, program, want) in cases() {
+            let replies = send(daemon.addr, program.as_bytes());
+            let refused_at = match (want, policy) {
+                (Want::Malformed(line), _) | (Want::Finding(_, line), "reject") => Some(line),
+                _ => None,
+            };
+            match refused_at {
+                Some(line) => assert!(
+                    replies.contains(&format!("ABSCOMP ERR {line} refused: ")),
+                    "{what} under {policy}: {replies}"
+                ),
+                None => assert!(!replies.contains("ABSCOMP ERR"), "{what}: {replies}"),
+            }
+            if let Want::Passes(n) = want {
+                expected_moves += n;
+                assert!(
+                    replies.ends_with(&format!("DONE {n}\n")),
+                    "{what}: {replies}"
+                );
+            }
+        }
+        let rows = ledger(&ledger_path);
+        assert_eq!(rows.len(), expected_moves, "{policy}: moves executed");
+        let on_record = audited(&audit);
+        for r in &rows {
+            assert!(
+                on_record
+                    .iter()
+                    .any(|q| q.iter().zip(&r.q_deg).all(|(a, b)| (a - b).abs() < 1e-9)),
+                "{policy}: move {:?} executed but not on record",
+                r.q_deg
+            );
+        }
+        drop(daemon);
+        drop(mock);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// Random programs from RAPID vocabulary, through the daemon's reader into the mock's,
+    /// in random chunks under both policies: every move executed was compensated.
+    #[test]
+    fn every_executed_move_was_compensated(choices in proptest::collection::vec(any::<u8>(), 0..80), chunk in 1usize..64) {
+        let program = program_from_choices(&choices);
+        let c = comp();
+        let limits = RobotModel::irb120().limits_deg;
+        for policy in [Policy::Reject, Policy::Warn] {
+            if let Err(v) = check(&program, &c, opts(policy), chunk, limits) {
+                return Err(TestCaseError::fail(format!("{policy:?}: {v}")));
+            }
+        }
+    }
+
+    /// The same for raw bytes with RAPID punctuation mixed in.
+    #[test]
+    fn raw_bytes_never_move_uncompensated(bytes in proptest::collection::vec(prop_oneof![Just(b'\n'), Just(b';'), Just(b'['), Just(b'%'), Just(b'"'), any::<u8>()], 0..400), chunk in 1usize..64) {
+        let mut program = b"MODULE M\nPROC main()\n".to_vec();
+        program.extend_from_slice(&bytes);
+        program.extend_from_slice(b"\nMoveAbsJ [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]], v100, fine, tool0;\n");
+        let c = comp();
+        let limits = RobotModel::irb120().limits_deg;
+        for policy in [Policy::Reject, Policy::Warn] {
+            if let Err(v) = check(&program, &c, opts(policy), chunk, limits) {
+                return Err(TestCaseError::fail(format!("{policy:?}: {v}")));
+            }
+        }
+    }
+}
