@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use abscomp::compensate::{Compensator, Settings};
 use abscomp::config::ParamFile;
 use abscomp::kinematics::{ErrorParams, RobotModel};
-use abscomp::rapid::{scan_targets, RewriteOptions, StreamRewriter};
+use abscomp::rapid::{scan_targets, Policy, RewriteOptions, StreamRewriter};
 use abscomp::sim::Rng;
 use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -73,9 +73,13 @@ fn table_ii() -> Compensator {
 }
 
 /// Streams `input` through a fresh rewriter; returns (output bytes, statements, largest
-/// number of bytes held between calls).
+/// number of bytes held between calls). Under `warn`: the texts hold `MoveL`s and compact
+/// `IF`s, findings that `reject` would stop at (PROTOCOL.md §3.2).
 fn stream(input: &[u8], comp: &Compensator) -> (usize, u64, u64) {
-    let mut rw = StreamRewriter::new(RewriteOptions::default());
+    let mut rw = StreamRewriter::new(RewriteOptions {
+        policy: Policy::Warn,
+        ..RewriteOptions::default()
+    });
     let mut out = Vec::with_capacity(CHUNK_BYTES * 2);
     let mut events = Vec::new();
     let mut total = 0;
