@@ -16,7 +16,7 @@ pub enum Code {
     Denied,
     /// The controller could not be reached.
     Unreachable,
-    /// A statement was refused (compensation refusal, policy `reject`, malformed target).
+    /// A statement was refused (compensation refusal, a finding under `reject`, malformed).
     Refused,
     /// A line exceeded the length limit.
     TooLong,

@@ -33,8 +33,10 @@ pub enum RewriteErrorKind {
         /// The limit in force, bytes.
         limit_bytes: usize,
     },
-    /// A target or declaration that is not a literal `[[rax×6],[eax×6]]` where one must be.
-    #[error("malformed target: {0}")]
+    /// A statement that does not read by the grammar of its class (PROTOCOL.md §3): a
+    /// target that is not a literal `[[rax×6],[eax×6]]` where one must be, a framing line
+    /// of another shape, a second target, a missing `;`, a string that does not end.
+    #[error("malformed: {0}")]
     Malformed(String),
     /// The input ended inside a statement (no `;`), or inside the `%%%` header.
     #[error("input ends inside a statement: no `;`")]
