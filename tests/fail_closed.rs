@@ -98,6 +98,13 @@ fn cases() -> Vec<(&'static str, String, Want)> {
             Want::Malformed(3),
         ),
         (
+            // Found by the differential fuzz target: the mock opened a second header.
+            "a second %%% header after the first",
+            "%(\n%(\n%(\n%(\nPERS jointtarget p := [[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]];\nMoveAbsJ p\\NoEOffs, v100, z10, tool0;\n".to_string(),
+            // The third `%(` starts a statement; the declaration inside it is the fault.
+            Want::Malformed(5),
+        ),
+        (
             "a compact IF with its move on the next line",
             format!("MODULE M\nPROC main()\nIF bReady\n  MoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"),
             Want::Finding(FindingKind::ControlFlow, 3),

@@ -99,7 +99,7 @@ MODULE AbsCompServer
   VAR bool abs_quote;
   ! Bytes of the UTF-8 byte order mark matched at the stream's start (-1: done).
   VAR num abs_bom;
-  ! A statement or a framing line has been read: no '%%%' header may open.
+  ! The header, a statement or a framing line has been read: no '%%%' header may open.
   VAR bool abs_seen;
   ! Parenthesis depth on a framing line.
   VAR num abs_depth;
@@ -278,8 +278,10 @@ MODULE AbsCompServer
       RETURN;
     CASE M_HEADER:
       IF abs_line_blank AND c = 37 THEN
-        ! A line starting with '%' closes the header.
+        ! A line starting with '%' closes the header, once: a later '%' starts a
+        ! statement.
         abs_mode := M_SKIP;
+        abs_seen := TRUE;
       ENDIF
       IF c <> 32 AND c <> 9 AND c <> 13 abs_line_blank := FALSE;
       RETURN;

@@ -145,7 +145,7 @@ pub struct Interpreter {
     tokens: Vec<Token>,
     /// Inside the `%%%` … `%%%` header.
     in_header: bool,
-    /// A statement or a framing line has been seen: no header may open any more.
+    /// The header, a statement or a framing line has been seen: no header may open.
     seen_content: bool,
     /// An error happened: nothing more is executed.
     halted: bool,
@@ -235,7 +235,11 @@ impl Interpreter {
         }
         let trimmed = text.trim_ascii();
         if self.in_header {
-            self.in_header = !trimmed.starts_with(b"%");
+            if trimmed.starts_with(b"%") {
+                // The header closes, once: a later `%` starts a statement.
+                self.in_header = false;
+                self.seen_content = true;
+            }
             return;
         }
         if self.tokens.is_empty() {

@@ -7,7 +7,7 @@ use crate::compensate::Compensator;
 
 use super::args::{expr, read_args, Arg};
 use super::axis_texts::AxisTexts;
-use super::classify::{classify, control_prefix, Class, Instruction};
+use super::classify::{classify, control_prefix, is_storage, Class, Instruction};
 use super::error::{RewriteError, RewriteErrorKind};
 use super::finding::{Finding, FindingKind, Policy};
 use super::format::{write_deg, Printed};
@@ -261,12 +261,19 @@ pub(crate) fn plan_statement(
         Class::Assignment => plan_assignment(cur, ctx, plan),
         class @ (Class::Motion | Class::Unrecognized) => {
             let w = word(cur, &first);
-            if let Some(t) = body[1..].iter().find(|t| {
-                t.kind == TokKind::Ident && cur.text_of(t).eq_ignore_ascii_case(b"moveabsj")
+            // What the daemon compensates must not hide inside a statement it forwards
+            // uncompensated under `warn`: a MoveAbsJ or a declaration is one of its own.
+            if let Some(t) = body.get(1..).unwrap_or(&[]).iter().find(|t| {
+                t.kind == TokKind::Ident && {
+                    let w = cur.text_of(t);
+                    w.eq_ignore_ascii_case(b"moveabsj")
+                        || w.eq_ignore_ascii_case(b"jointtarget")
+                        || is_storage(w)
+                }
             }) {
                 return Err(malformed_at(
                     t,
-                    format!("a MoveAbsJ inside {}: only a MoveAbsJ statement of its own is compensated (flatten the program, or is a `;` missing?)", cur.describe(Some(&first))),
+                    format!("{} inside {}: only a MoveAbsJ or a declaration of its own is compensated (flatten the program, or is a `;` missing?)", cur.describe(Some(t)), cur.describe(Some(&first))),
                 ));
             }
             let (kind, message) = if class == Class::Motion {
