@@ -145,6 +145,23 @@ fn program(statements: usize, moves_every: usize, comp: &Compensator) -> Vec<u8>
     s.into_bytes()
 }
 
+/// Where the `%%%` header of `program` ends (after its closing line), if it has one.
+fn header_end(program: &[u8]) -> Option<usize> {
+    let mut lines = program.split_inclusive(|&b| b == b'\n');
+    let first = lines.next()?;
+    if !first.starts_with(b"%") {
+        return None;
+    }
+    let mut end = first.len();
+    for l in lines {
+        end += l.len();
+        if l.starts_with(b"%") {
+            return Some(end);
+        }
+    }
+    None
+}
+
 fn shared_stress() -> Option<Vec<u8>> {
     let dir = common::shared_dir("rapid bench (stress program)")?;
     std::fs::read(dir.join("reference").join("rapid-stress.mod")).ok()
@@ -220,9 +237,14 @@ fn bench_rapid(c: &mut Criterion<CpuTime>) {
     // The shared stress program repeated to 10 MB.
     match shared_stress() {
         Some(one) => {
+            // One `%%%` header at most (PROTOCOL.md §3.1): the copies after the first
+            // start after it.
+            let body = header_end(&one).map_or(&one[..], |k| &one[k..]);
             let mut big = Vec::with_capacity((10 << 20) + one.len());
+            big.extend_from_slice(&one);
+            big.push(b'\n');
             while big.len() < 10 << 20 {
-                big.extend_from_slice(&one);
+                big.extend_from_slice(body);
                 big.push(b'\n');
             }
             let (_, statements, held) = stream(&big, &comp);
