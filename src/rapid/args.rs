@@ -268,7 +268,12 @@ fn postfix(cur: &mut Cursor<'_>, end: usize) -> Result<(), ParseFail> {
 }
 
 /// `expr { "," expr } close`, the opening bracket already read.
-fn list(cur: &mut Cursor<'_>, end: usize, closing: u8, expected: &str) -> Result<(), ParseFail> {
+pub(crate) fn list(
+    cur: &mut Cursor<'_>,
+    end: usize,
+    closing: u8,
+    expected: &str,
+) -> Result<(), ParseFail> {
     loop {
         expr(cur, end)?;
         match cur.peek() {

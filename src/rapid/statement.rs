@@ -5,7 +5,7 @@
 
 use crate::compensate::Compensator;
 
-use super::args::{expr, read_args, Arg};
+use super::args::{expr, list, read_args, Arg};
 use super::axis_texts::AxisTexts;
 use super::classify::{classify, control_prefix, is_storage, Class, Instruction};
 use super::error::{RewriteError, RewriteErrorKind};
@@ -347,14 +347,7 @@ fn check_declaration(cur: &mut Cursor<'_>, type_at: usize) -> Result<(), Rewrite
     }
     if cur.peek().is_some_and(|t| t.is(b'{')) {
         cur.bump();
-        loop {
-            expr(cur, end).map_err(m)?;
-            match cur.bump() {
-                Some(t) if t.is(b',') => {}
-                Some(t) if t.is(b'}') => break,
-                _ => return Err(m(cur.fail("`,` or `}` in the array size"))),
-            }
-        }
+        list(cur, end, b'}', "`,` or `}` in the array size").map_err(m)?;
     }
     if cur.peek().is_some_and(|t| t.kind == TokKind::Assign) {
         cur.bump();
@@ -395,14 +388,7 @@ fn plan_assignment(
             }
             Some(t) if t.is(b'{') => {
                 cur.bump();
-                loop {
-                    expr(cur, end).map_err(m)?;
-                    match cur.bump() {
-                        Some(t) if t.is(b',') => {}
-                        Some(t) if t.is(b'}') => break,
-                        _ => return Err(m(cur.fail("`,` or `}` in an index"))),
-                    }
-                }
+                list(cur, end, b'}', "`,` or `}` in an index").map_err(m)?;
             }
             _ => return Err(m(cur.fail("`:=` in an assignment"))),
         }
