@@ -13,6 +13,7 @@
 //!   and `jointtarget` declarations, with findings and a policy.
 //! - [`sim`]: seeded randomness and the simulated laser tracker.
 //! - [`lines`]: 1-based line numbers from byte offsets, for error messages.
+//! - [`linetools`]: the CSV reader and writer of `abscomp fk` and `compensate`.
 //! - [`identify`]: from measurements to a parameter file: identifiability analysis, the
 //!   fit, uncertainty, outliers, validation, pose planning, simulation and the report.
 //! - [`daemon`]: `abscomp serve`, between the OLP sender and the controller
@@ -30,6 +31,7 @@ pub mod demo;
 pub mod identify;
 pub mod kinematics;
 pub mod lines;
+pub mod linetools;
 pub mod mock;
 pub mod rapid;
 pub mod sim;

@@ -33,8 +33,13 @@ fn every_readme_command_exists_with_its_flags() {
     );
     let mut checked = 0;
     for line in &lines {
-        let words: Vec<&str> = line.split_whitespace().collect();
+        let words: Vec<&str> = line.trim_end_matches('&').split_whitespace().collect();
         let args: &[&str] = match words.as_slice() {
+            // The set-up and the sender of the workflow (tests/readme_workflow.rs runs them).
+            ["cargo", "install", "--path", "."]
+            | ["export", _]
+            | ["mkdir", "-p", _, "&&", "cd", _] => continue,
+            ["nc", "-N", _, _, "<", _] => continue,
             ["abscomp", rest @ ..] => rest,
             ["cargo", "run", "--release", "--", rest @ ..] => rest,
             ["cargo", "bench", "--bench", name] => {

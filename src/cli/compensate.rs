@@ -1,13 +1,14 @@
 //! `abscomp compensate`: compensate joint rows offline.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use abscomp::compensate::{Mode, DEFAULT_MAX_CORRECTION_DEG};
+use abscomp::linetools::{push_fixed, RowWriter};
 
-use super::io::{load_compensator, read_joint_rows};
+use super::io::{input_name, load_compensator, read_input, read_joint_rows, RowProblems};
 
 /// Arguments of `abscomp compensate`.
 #[derive(clap::Args, Debug)]
@@ -15,7 +16,7 @@ pub struct Args {
     /// Parameter file (TOML): errors and measured-point offset.
     #[arg(long)]
     params: PathBuf,
-    /// pose (flange pose, default), position (measured point) or paper (one step, eq. 12–14).
+    /// pose (flange pose), position (measured point) or paper (one step, eq. 12–14).
     #[arg(long, default_value = "pose")]
     mode: Mode,
     /// Largest allowed correction per joint, degrees.
@@ -24,9 +25,15 @@ pub struct Args {
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// No per-row messages on stderr, only the summary line (the status column has them).
+    #[arg(long, short = 'q')]
+    quiet: bool,
+    /// The joint CSV (q1..q6, degrees); stdin when absent or `-`.
+    input: Option<PathBuf>,
 }
 
-/// Reads `q1..q6` (deg) on stdin; writes the compensated joints, residuals and a status.
+/// Reads `q1..q6` (deg); writes the compensated joints, residuals and a status; prints the
+/// first refusals and a summary on stderr.
 pub fn run(args: Args) -> Result<ExitCode> {
     let comp = load_compensator(
         &args.params,
@@ -34,63 +41,63 @@ pub fn run(args: Args) -> Result<ExitCode> {
         args.mode,
         args.max_correction_deg,
     )?;
-    let rows = read_joint_rows(std::io::stdin().lock())?;
-    let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    writeln!(
-        out,
-        "q1,q2,q3,q4,q5,q6,residual_mm,orientation_residual_rad,max_correction_deg,singular,status"
-    )?;
-    let mut refused = 0;
+    let input = read_input(args.input.as_deref(), "the joint CSV")?;
+    let rows =
+        read_joint_rows(&input, "compensate").with_context(|| input_name(args.input.as_deref()))?;
+    let mut out = RowWriter::new(std::io::stdout().lock());
+    out.buf.extend_from_slice(
+        b"q1,q2,q3,q4,q5,q6,residual_mm,orientation_residual_rad,max_correction_deg,singular,status",
+    );
+    out.end_row()?;
+    let mut problems = RowProblems::new("compensate", args.quiet);
+    let n_rows = rows.len() as u64;
     for row in rows {
+        let line = row.line;
         let q = match row.q_deg {
             Ok(q) => q,
             Err(msg) => {
-                refused += 1;
-                eprintln!("abscomp compensate: line {}: {msg}", row.line);
-                writeln!(
-                    out,
-                    ",,,,,,,,,,error: line {}: {}",
-                    row.line,
+                write!(
+                    out.buf,
+                    ",,,,,,,,,,error: line {line}: {}",
                     msg.replace(',', ";")
                 )?;
+                out.end_row()?;
+                problems.add("unreadable", || format!("line {line}: {msg}"));
                 continue;
             }
         };
         match comp.compensate(&q) {
             Ok(c) => {
-                let j = c.q_deg;
-                writeln!(
-                    out,
-                    "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3e},{:.3e},{:.6},{},ok",
-                    j[0],
-                    j[1],
-                    j[2],
-                    j[3],
-                    j[4],
-                    j[5],
-                    c.residual_mm,
-                    c.orientation_residual_rad,
-                    c.max_correction_deg,
-                    c.singular
+                for (k, v) in c.q_deg.iter().enumerate() {
+                    if k > 0 {
+                        out.buf.push(b',');
+                    }
+                    push_fixed(&mut out.buf, *v, 6);
+                }
+                write!(
+                    out.buf,
+                    ",{:.3e},{:.3e},",
+                    c.residual_mm, c.orientation_residual_rad
                 )?;
+                push_fixed(&mut out.buf, c.max_correction_deg, 6);
+                write!(out.buf, ",{},ok", c.singular)?;
             }
             Err(e) => {
-                refused += 1;
-                eprintln!("abscomp compensate: line {}: refused: {e}", row.line);
                 // The joint columns stay empty: a refused target must not be usable by mistake.
-                writeln!(
-                    out,
-                    ",,,,,,,,,,refused: line {}: {}: {}",
-                    row.line,
+                write!(
+                    out.buf,
+                    ",,,,,,,,,,refused: line {line}: {}: {}",
                     e.code(),
                     e.to_string().replace(',', ";")
                 )?;
+                problems.add(e.code(), || format!("line {line}: refused: {e}"));
             }
         }
+        out.end_row()?;
     }
-    out.flush()?;
-    Ok(if refused > 0 {
+    let _ = out.finish()?;
+    problems.summary(n_rows, "compensated");
+    Ok(if problems.total() > 0 {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS

@@ -10,7 +10,7 @@ use abscomp::demo::{run, DemoOptions};
 /// Arguments of `abscomp demo`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A random plausible error set from this seed (default: the paper's Table II set).
+    /// A random plausible error set from this seed; without it, the paper's Table II set.
     #[arg(long)]
     seed: Option<u64>,
     /// Calibration poses to plan and measure.
@@ -23,8 +23,14 @@ pub struct Args {
     #[arg(long, default_value_t = 300)]
     path_moves: usize,
     /// Folder for the parameter file, audit log, records and plot.
-    #[arg(long, default_value = "abscomp-demo")]
-    out: PathBuf,
+    #[arg(
+        short = 'o',
+        long = "output",
+        alias = "out",
+        value_name = "DIR",
+        default_value = "abscomp-demo"
+    )]
+    output: PathBuf,
 }
 
 /// Runs the demo; exit code 1 if the improvement falls below what its test asserts.
@@ -40,7 +46,7 @@ pub fn run_cli(args: Args) -> Result<ExitCode> {
         poses: args.poses,
         noise_mm: args.noise_mm,
         path_moves: args.path_moves,
-        out_dir: args.out,
+        out_dir: args.output,
         progress: std::io::stderr().is_terminal(),
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()

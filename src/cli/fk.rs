@@ -1,13 +1,13 @@
 //! `abscomp fk`: forward kinematics of joint rows.
 
-use anyhow::Result;
-use std::io::Write;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use abscomp::kinematics::{deg_to_rad, Kinematics};
+use abscomp::kinematics::Kinematics;
+use abscomp::linetools::fk_csv;
 
-use super::io::{load_params, load_robot, read_joint_rows};
+use super::io::{input_name, load_params, load_robot, read_input, RowProblems};
 
 /// Arguments of `abscomp fk`.
 #[derive(clap::Args, Debug)]
@@ -21,9 +21,11 @@ pub struct Args {
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// The joint CSV (q1..q6, degrees); stdin when absent or `-`.
+    input: Option<PathBuf>,
 }
 
-/// Reads `q1..q6` (deg) on stdin; writes `q1..q6,x,y,z,qw,qx,qy,qz,flange_x,flange_y,flange_z`.
+/// Reads `q1..q6` (deg); writes `q1..q6,x,y,z,qw,qx,qy,qz,flange_x,flange_y,flange_z,status`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let robot = load_robot(args.robot.as_deref())?;
     let params = load_params(&args.params)?;
@@ -32,44 +34,22 @@ pub fn run(args: Args) -> Result<ExitCode> {
     } else {
         Kinematics::new(&robot, &params.errors, params.tool_mm)
     };
-    let rows = read_joint_rows(std::io::stdin().lock())?;
-    let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    writeln!(
-        out,
-        "q1,q2,q3,q4,q5,q6,x,y,z,qw,qx,qy,qz,flange_x,flange_y,flange_z,status"
-    )?;
-    let mut bad = 0;
-    for row in rows {
-        match row.q_deg {
-            Ok(q) => {
-                let qr = deg_to_rad(&q);
-                let p = kin.point(&qr);
-                let pose = kin.flange_pose(&qr);
-                let r = pose.rotation;
-                let t = pose.translation.vector;
-                writeln!(
-                    out,
-                    "{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},ok",
-                    q[0], q[1], q[2], q[3], q[4], q[5], p.x, p.y, p.z, r.w, r.i, r.j, r.k, t.x, t.y, t.z
-                )?;
-            }
-            Err(msg) => {
-                bad += 1;
-                eprintln!("abscomp fk: line {}: {msg}", row.line);
-                writeln!(
-                    out,
-                    ",,,,,,,,,,,,,,,,error: line {}: {}",
-                    row.line,
-                    msg.replace(',', ";")
-                )?;
-            }
-        }
+    let input = read_input(args.input.as_deref(), "the joint CSV")?;
+    let summary = fk_csv(&input, &kin, params.tool_mm, std::io::stdout().lock())
+        .with_context(|| input_name(args.input.as_deref()))?;
+    let mut problems = RowProblems::new("fk", false);
+    for (line, msg) in &summary.bad {
+        problems.add("unreadable", || format!("line {line}: {msg}"));
     }
-    out.flush()?;
-    Ok(if bad > 0 {
-        ExitCode::from(1)
-    } else {
+    if problems.total() > 0 {
+        problems.summary(summary.rows_ok + problems.total(), "computed");
+    }
+    if let Some(w) = &summary.radians_warning {
+        eprintln!("abscomp fk: warning: {w}");
+    }
+    Ok(if summary.bad.is_empty() {
         ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
     })
 }

@@ -9,8 +9,11 @@ use abscomp::identify::identifiability::DEFAULT_RANK_TOLERANCE;
 use abscomp::identify::outliers::{OutlierPolicy, DEFAULT_OUTLIER_K};
 use abscomp::identify::output::{now_rfc3339, write_atomic, write_param_file};
 use abscomp::identify::pipeline::DEFAULT_MAX_TOOL_SHIFT_MM;
+use abscomp::identify::Observed;
 use abscomp::identify::{identify, report, validate, IdentifyOptions, MeasurementSet, Provenance};
-use abscomp::kinematics::RobotModel;
+use abscomp::kinematics::{deg_to_rad, Kinematics, RobotModel};
+use abscomp::linetools::RadianCheck;
+use nalgebra::Vector3;
 
 use super::io::load_robot;
 
@@ -22,8 +25,8 @@ pub struct Args {
     measurements: PathBuf,
     /// Tool prior X,Y,Z (mm, flange frame), e.g. from `abscomp tool-offset`; default the
     /// robot file's tool, else 0.
-    #[arg(long, value_parser = parse_xyz, conflicts_with = "free_tool", allow_hyphen_values = true)]
-    tool: Option<[f64; 3]>,
+    #[arg(long = "tool-mm", alias = "tool", value_name = "X,Y,Z", value_parser = parse_xyz, conflicts_with = "free_tool", allow_hyphen_values = true)]
+    tool_mm: Option<[f64; 3]>,
     /// Fit the tool freely (no prior); its split with d_6/theta_6 is then arbitrary.
     #[arg(long)]
     free_tool: bool,
@@ -34,13 +37,13 @@ pub struct Args {
     #[arg(long)]
     validate: Option<PathBuf>,
     /// Where to write the identified parameter file (only when identification succeeds).
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(short = 'o', long = "output", alias = "out", value_name = "FILE")]
+    output: PathBuf,
     /// Draw the per-pose errors before and after into this SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
-    /// What to do with outlier rows: refuse (default), refit without them, or keep them
-    /// (listed in the report).
+    /// What to do with outlier rows: refuse, refit without them, or keep them (listed in
+    /// the report).
     #[arg(long, default_value = "refuse")]
     outliers: OutlierPolicy,
     /// Outlier threshold, in robust standard deviations (1.4826 × MAD).
@@ -79,6 +82,69 @@ pub fn read_measurements(path: &Path, robot: &RobotModel) -> Result<(Measurement
     Ok((set, sha256_hex(&bytes)))
 }
 
+/// Per-pose errors of measurements against the nominal model above this, mm, are no
+/// geometric error: the units or the frame are wrong (geometric errors give a few mm).
+pub const UNITS_ERROR_MM: f64 = 50.0;
+
+/// Refuses point measurements whose median distance from the nominal points is beyond
+/// [`UNITS_ERROR_MM`], saying "check the units" (and "metres?" when they are about 1000×
+/// too small) instead of letting the fit blame the tool.
+fn check_units(
+    robot: &RobotModel,
+    set: &MeasurementSet,
+    tool_mm: [f64; 3],
+    path: &Path,
+) -> Result<()> {
+    let kin = Kinematics::nominal(robot, tool_mm);
+    let mut errors_mm = Vec::new();
+    let mut ratios = Vec::new();
+    for m in &set.rows {
+        if let Observed::Point(p) = m.observed {
+            let nominal = kin.point(&deg_to_rad(&m.q_deg));
+            let measured = Vector3::from(p);
+            errors_mm.push((measured - nominal).norm());
+            if nominal.norm() > 1.0 {
+                ratios.push(measured.norm() / nominal.norm());
+            }
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    };
+    let Some(err_mm) = median(&mut errors_mm) else {
+        return Ok(());
+    };
+    if err_mm <= UNITS_ERROR_MM {
+        return Ok(());
+    }
+    let ratio = median(&mut ratios).unwrap_or(f64::NAN);
+    let hint = if (0.0005..0.002).contains(&ratio) {
+        " They are about 1000× closer to the origin than the nominal points: metres, not mm?"
+    } else {
+        ""
+    };
+    anyhow::bail!(
+        "{}: check the units: the measured points are a median {err_mm:.1} mm from the \
+         nominal ones, where geometric errors give a few mm. x,y,z must be in mm, in the \
+         robot's base frame, q1..q6 in degrees and the tool prior (--tool-mm) close to the real \
+         one.{hint} No parameter file written",
+        path.display()
+    )
+}
+
+/// Warns on stderr when every joint of the set lies within ±π (radians?).
+fn warn_radians(set: &MeasurementSet, path: Option<&Path>) {
+    let mut check = RadianCheck::default();
+    for m in &set.rows {
+        check.add(&m.q_deg);
+    }
+    if let Some(w) = check.warning() {
+        let name = path.map(|p| p.display().to_string()).unwrap_or_default();
+        eprintln!("abscomp identify: warning: {name}: {w}");
+    }
+}
+
 /// Identifies, prints the report, writes the plot and then the parameter file.
 pub fn run(args: Args) -> Result<ExitCode> {
     anyhow::ensure!(
@@ -102,7 +168,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         Some(p) => Some(read_measurements(p, &robot)?.0),
         None => None,
     };
-    let tool = args.tool.unwrap_or(robot.default_tool_mm);
+    let tool = args.tool_mm.unwrap_or(robot.default_tool_mm);
+    if !args.free_tool {
+        check_units(&robot, &set, tool, &args.measurements)?;
+    }
+    if let Some(v) = &validation_set {
+        warn_radians(v, args.validate.as_deref());
+    }
+    warn_radians(&set, Some(&args.measurements));
     let mut opts = if args.free_tool {
         IdentifyOptions::free_tool(tool)
     } else {
@@ -140,7 +213,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         input_sha256: Some(sha),
         created_utc: Some(now_rfc3339()),
     };
-    write_param_file(&args.out, &id.param_file(&robot, &provenance))?;
-    println!("parameter file written to {}", args.out.display());
+    write_param_file(&args.output, &id.param_file(&robot, &provenance))?;
+    println!("parameter file written to {}", args.output.display());
     Ok(ExitCode::SUCCESS)
 }

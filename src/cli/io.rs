@@ -8,7 +8,7 @@ use std::path::Path;
 use abscomp::compensate::{Compensator, Mode, Settings};
 use abscomp::config::ParamFile;
 use abscomp::kinematics::RobotModel;
-use abscomp::lines::LineIndex;
+use abscomp::linetools::{JointRows, RadianCheck};
 
 /// The robot model from `--robot FILE`, or the built-in IRB 120.
 pub fn load_robot(path: Option<&Path>) -> Result<RobotModel> {
@@ -53,68 +53,58 @@ pub struct JointRow {
     pub q_deg: Result<[f64; 6], String>,
 }
 
-/// Reads CSV with the columns `q1..q6` (degrees; extra columns ignored) from `input`.
-/// A malformed row becomes an `Err` with its line number; a bad header is an error.
-pub fn read_joint_rows(mut input: impl Read) -> Result<Vec<JointRow>> {
+/// The bytes of `path`, or of stdin when it is `None` or `-`; `what` names the input in
+/// errors ("cannot read the joint CSV poses.csv: …").
+pub fn read_input(path: Option<&Path>, what: &str) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
-    input
-        .read_to_end(&mut bytes)
-        .context("reading the joint CSV")?;
-    let lines = LineIndex::new(&bytes);
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(bytes.as_slice());
-    let headers = rdr.headers().context("reading the CSV header")?.clone();
-    let mut cols = [0usize; 6];
-    for (k, col) in cols.iter_mut().enumerate() {
-        let name = format!("q{}", k + 1);
-        *col = headers
-            .iter()
-            .position(|h| h.eq_ignore_ascii_case(&name))
-            .with_context(|| {
-                format!(
-                    "the CSV header has no column `{name}` (expected q1,q2,q3,q4,q5,q6 in degrees)"
-                )
-            })?;
-    }
-    let mut rows = Vec::new();
-    for rec in rdr.records() {
-        match rec {
-            Ok(r) => {
-                let line = r.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
-                rows.push(JointRow {
-                    line,
-                    q_deg: parse_joints(&r, &cols),
-                });
-            }
-            Err(e) => {
-                let line = e.position().map(|p| lines.line_of(p.byte())).unwrap_or(0);
-                rows.push(JointRow {
-                    line,
-                    q_deg: Err(format!("unreadable CSV row: {e}")),
-                });
-            }
+    match path.filter(|p| p.as_os_str() != "-") {
+        Some(p) => {
+            bytes =
+                std::fs::read(p).with_context(|| format!("cannot read {what} {}", p.display()))?;
+        }
+        None => {
+            std::io::stdin()
+                .lock()
+                .read_to_end(&mut bytes)
+                .with_context(|| format!("cannot read {what} from stdin"))?;
         }
     }
-    Ok(rows)
+    Ok(bytes)
 }
 
-fn parse_joints(r: &csv::StringRecord, cols: &[usize; 6]) -> Result<[f64; 6], String> {
-    let mut q = [0.0; 6];
-    for k in 0..6 {
-        let text = r
-            .get(cols[k])
-            .ok_or_else(|| format!("q{} is missing", k + 1))?;
-        let v: f64 = text
-            .parse()
-            .map_err(|_| format!("q{} = `{text}` is not a number", k + 1))?;
-        if !v.is_finite() {
-            return Err(format!("q{} = `{text}` is not finite", k + 1));
-        }
-        q[k] = v;
+/// The name of an input for messages: the path, or `<stdin>`.
+pub fn input_name(path: Option<&Path>) -> String {
+    match path.filter(|p| p.as_os_str() != "-") {
+        Some(p) => p.display().to_string(),
+        None => "<stdin>".to_string(),
     }
-    Ok(q)
+}
+
+/// Reads CSV with the columns `q1..q6` (degrees; extra columns ignored) from `bytes`.
+/// A malformed row becomes an `Err` with its line number; a bad header is an error that
+/// says what the header holds. Warns on stderr (`abscomp TOOL: warning: …`) when every
+/// joint lies within ±π (radians?).
+pub fn read_joint_rows(bytes: &[u8], tool: &str) -> Result<Vec<JointRow>> {
+    let mut reader = JointRows::new(bytes)?;
+    let mut radians = RadianCheck::default();
+    let mut rows = Vec::new();
+    while let Some(row) = reader.next_row() {
+        let (byte, q_deg) = (row.byte, row.q_deg);
+        if let Ok(q) = &q_deg {
+            radians.add(q);
+        }
+        rows.push((byte, q_deg));
+    }
+    if let Some(w) = radians.warning() {
+        eprintln!("abscomp {tool}: warning: {w}");
+    }
+    Ok(rows
+        .into_iter()
+        .map(|(byte, q_deg)| JointRow {
+            line: reader.line_of(byte),
+            q_deg,
+        })
+        .collect())
 }
 
 /// Whether an error is a closed stdout (`abscomp … | head`), which is a clean exit.
@@ -128,4 +118,107 @@ pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
                     _ => false,
                 })
     })
+}
+
+/// Per-row problems shown on stderr before the rest are only counted.
+pub const SHOWN_ROW_PROBLEMS: usize = 20;
+
+/// The per-row problems of a line tool: the first [`SHOWN_ROW_PROBLEMS`] are printed as
+/// they come (none with `--quiet`), then a one-line summary at the end.
+pub struct RowProblems {
+    tool: &'static str,
+    quiet: bool,
+    /// Problems seen, by kind (`unreadable`, or a refusal code), in first-seen order.
+    counts: Vec<(String, u64)>,
+    total: u64,
+}
+
+impl RowProblems {
+    /// Problems of `abscomp TOOL`.
+    pub fn new(tool: &'static str, quiet: bool) -> RowProblems {
+        RowProblems {
+            tool,
+            quiet,
+            counts: Vec::new(),
+            total: 0,
+        }
+    }
+
+    /// One bad row: `kind` counts it, `message` is printed while few have been.
+    pub fn add(&mut self, kind: &str, message: impl FnOnce() -> String) {
+        self.total += 1;
+        match self.counts.iter_mut().find(|(k, _)| k == kind) {
+            Some((_, n)) => *n += 1,
+            None => self.counts.push((kind.to_string(), 1)),
+        }
+        if !self.quiet && self.total <= SHOWN_ROW_PROBLEMS as u64 {
+            eprintln!("abscomp {}: {}", self.tool, message());
+        }
+    }
+
+    /// Number of bad rows.
+    pub fn total(&self) -> u64 {
+        self.total
+    }
+
+    /// Prints the summary: `abscomp TOOL: R rows, K ok, B refused (code ×n, …)`.
+    pub fn summary(&self, rows: u64, verb: &str) {
+        let mut s = format!(
+            "abscomp {}: {rows} row{}, {} {verb}",
+            self.tool,
+            if rows == 1 { "" } else { "s" },
+            rows - self.total
+        );
+        if self.total > 0 {
+            let kinds: Vec<String> = self
+                .counts
+                .iter()
+                .map(|(k, n)| format!("{k} ×{n}"))
+                .collect();
+            s += &format!(", {} refused ({})", self.total, kinds.join(", "));
+            if !self.quiet && self.total > SHOWN_ROW_PROBLEMS as u64 {
+                s += &format!(
+                    "; {} shown above, every one is in the status column",
+                    SHOWN_ROW_PROBLEMS
+                );
+            }
+        }
+        eprintln!("{s}");
+    }
+}
+
+/// The examples every address error gives.
+const ADDR_EXAMPLES: &str = "e.g. 127.0.0.1:5515, localhost:5515, [::1]:5515";
+
+/// A `HOST:PORT` flag's text checked for its form: a host, a colon, a port 1 to 65535
+/// (0 too when `port_zero`).
+fn host_port(text: &str, port_zero: bool) -> Result<(&str, u16), String> {
+    let Some((host, port)) = text.rsplit_once(':') else {
+        return Err(format!("`{text}` is not HOST:PORT ({ADDR_EXAMPLES})"));
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    match port.parse::<u16>() {
+        Ok(p) if !host.is_empty() && (p > 0 || port_zero) => Ok((host, p)),
+        _ => Err(format!("`{text}` is not HOST:PORT ({ADDR_EXAMPLES})")),
+    }
+}
+
+/// `--listen HOST:PORT`: the host resolved (first address), as `IP:PORT`. Worded the same
+/// in every subcommand.
+pub fn parse_listen_addr(text: &str) -> Result<String, String> {
+    use std::net::ToSocketAddrs;
+    let (host, port) = host_port(text.trim(), true)?;
+    let mut addrs = (host, port)
+        .to_socket_addrs()
+        .map_err(|e| format!("`{text}`: cannot resolve `{host}`: {e}"))?;
+    addrs
+        .next()
+        .map(|a| a.to_string())
+        .ok_or_else(|| format!("`{text}`: `{host}` has no address"))
+}
+
+/// `--controller HOST:PORT`: checked for its form; the name is resolved when connecting.
+pub fn parse_host_port(text: &str) -> Result<String, String> {
+    host_port(text.trim(), false)?;
+    Ok(text.trim().to_string())
 }

@@ -18,8 +18,9 @@ pub struct Args {
     /// The "true" parameter file: where the simulated robot really goes.
     #[arg(long)]
     truth: PathBuf,
-    /// Address to listen on, IP:PORT (port 0 picks a free one and logs it).
-    #[arg(long)]
+    /// Address to listen on, HOST:PORT (a host name is resolved; port 0 picks a free one
+    /// and logs it).
+    #[arg(long, value_name = "HOST:PORT", value_parser = super::io::parse_listen_addr)]
     listen: String,
     /// Ledger CSV: one row per executed move, `n,q1..q6,x,y,z` (deg, mm), flushed per row.
     #[arg(long)]

@@ -2,10 +2,12 @@
 
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use abscomp::demo::program::moves_module;
 use abscomp::identify::plan::{plan_poses, Index, PlanSettings, DEFAULT_CANDIDATES};
+use abscomp::identify::tool_offset::rotation_poses_deg;
 
 use super::identify::parse_xyz;
 use super::io::load_robot;
@@ -13,41 +15,67 @@ use super::io::load_robot;
 /// Arguments of `abscomp plan`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Number of poses to plan.
-    #[arg(long)]
-    poses: usize,
+    /// Number of poses to plan (at least 1).
+    #[arg(long, value_parser = parse_pose_count, required_unless_present = "tool_offset")]
+    poses: Option<usize>,
+    /// Instead of planning: the poses of the tool-offset measurement (`abscomp
+    /// tool-offset`), joint 5 alone at six angles from -60° to 90°, the other joints at 0.
+    #[arg(long, conflicts_with_all = ["poses", "index", "candidates"])]
+    tool_offset: bool,
+    /// Also write the poses as a RAPID module of `MoveAbsJ` statements to this file (module
+    /// named after the file), to run them on the robot.
+    #[arg(long, value_name = "FILE")]
+    rapid: Option<PathBuf>,
     /// Seed of the random candidates.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
-    /// The observability index to maximise: o1 (default) or o4.
+    /// The observability index to maximise: o1 or o4.
     #[arg(long, default_value = "o1")]
     index: Index,
     /// Number of random candidates to choose from.
     #[arg(long, default_value_t = DEFAULT_CANDIDATES)]
     candidates: usize,
     /// Measured-point offset X,Y,Z (mm, flange frame); default the robot file's tool.
-    #[arg(long, value_parser = parse_xyz, allow_hyphen_values = true)]
-    tool: Option<[f64; 3]>,
+    #[arg(long = "tool-mm", alias = "tool", value_name = "X,Y,Z", value_parser = parse_xyz, allow_hyphen_values = true)]
+    tool_mm: Option<[f64; 3]>,
 }
 
-/// Writes the planned poses as CSV on stdout and the indices on stderr.
-pub fn run(args: Args) -> Result<ExitCode> {
-    let robot = load_robot(args.robot.as_deref())?;
-    let mut settings = PlanSettings::new(
-        args.poses,
-        args.seed,
-        args.tool.unwrap_or(robot.default_tool_mm),
-    );
-    settings.index = args.index;
-    settings.n_candidates = args.candidates;
-    let plan = plan_poses(&robot, &settings).context("planning")?;
+/// A number of poses: a whole number, at least 1.
+fn parse_pose_count(text: &str) -> Result<usize, String> {
+    match text.trim().parse::<usize>() {
+        Ok(0) => Err("at least 1 pose must be planned".to_string()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("`{text}` is not a whole number of poses")),
+    }
+}
+
+/// A RAPID module name from a file name: its stem with every character that is not a
+/// letter, digit or `_` replaced by `_`, prefixed with `M` unless it starts with a letter.
+fn module_name(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut name: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if !name.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        name.insert(0, 'M');
+    }
+    name.truncate(32);
+    name
+}
+
+/// Writes the poses as CSV on stdout, and with `--rapid` as a module.
+fn write_poses(poses_deg: &[[f64; 6]], rapid: Option<&Path>) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     writeln!(out, "q1,q2,q3,q4,q5,q6")?;
-    for q in &plan.poses_deg {
+    for q in poses_deg {
         writeln!(
             out,
             "{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}",
@@ -55,6 +83,37 @@ pub fn run(args: Args) -> Result<ExitCode> {
         )?;
     }
     out.flush()?;
+    if let Some(p) = rapid {
+        let text = moves_module(&module_name(p), poses_deg);
+        std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// Writes the planned poses as CSV on stdout and the indices on stderr.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let robot = load_robot(args.robot.as_deref())?;
+    if args.tool_offset {
+        let poses = rotation_poses_deg();
+        write_poses(&poses, args.rapid.as_deref())?;
+        eprintln!(
+            "{} poses of the tool-offset measurement: joint 5 alone, the other joints at 0",
+            poses.len()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(n_poses) = args.poses else {
+        anyhow::bail!("--poses N is needed (or --tool-offset)");
+    };
+    let mut settings = PlanSettings::new(
+        n_poses,
+        args.seed,
+        args.tool_mm.unwrap_or(robot.default_tool_mm),
+    );
+    settings.index = args.index;
+    settings.n_candidates = args.candidates;
+    let plan = plan_poses(&robot, &settings).context("planning")?;
+    write_poses(&plan.poses_deg, args.rapid.as_deref())?;
     eprintln!(
         "{} of the {} planned poses: {:.6e}; of {} random poses: {:.6e} ({:.2}× better; rank {}, {} exchanges from {} candidates)",
         plan.index,

@@ -3,6 +3,12 @@
 //! Streams the input through [`StreamRewriter`]. Output goes to a temporary file beside
 //! `-o OUT` that is renamed over it only when the whole program succeeded (or, for stdout,
 //! is held in memory and written at the end), so no partial program is ever written.
+//!
+//! When the rewrite stops, the whole program is checked once more with [`scan_targets`]
+//! (every target compensated, every finding listed) so that the error lists every problem
+//! found, up to [`MAX_PROBLEMS`]; the `--report` is written with them; and an `-o` file
+//! left from an earlier run is removed, so the file named by `-o` is always this run's
+//! result or absent.
 
 use anyhow::{Context, Result};
 use clap::builder::TypedValueParser;
@@ -11,16 +17,19 @@ use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use abscomp::compensate::Compensator;
 use abscomp::compensate::{Mode, DEFAULT_MAX_CORRECTION_DEG};
 use abscomp::rapid::{
-    Event, Policy, RewriteOptions, StreamRewriter, DEFAULT_DECIMALS, DEFAULT_MAX_STATEMENT_BYTES,
-    MAX_DECIMALS, MIN_DECIMALS,
+    scan_targets, Event, Policy, RewriteError, RewriteErrorKind, RewriteOptions, StreamRewriter,
+    DEFAULT_DECIMALS, DEFAULT_MAX_STATEMENT_BYTES, MAX_DECIMALS, MIN_DECIMALS,
 };
 
 use super::io::load_compensator;
 
 /// Bytes read from the input per call.
 const CHUNK_BYTES: usize = 64 * 1024;
+/// Most problems listed when a rewrite fails.
+pub const MAX_PROBLEMS: usize = 50;
 
 /// Arguments of `abscomp rewrite`.
 #[derive(clap::Args, Debug)]
@@ -36,7 +45,7 @@ pub struct Args {
     #[arg(long, default_value_t = DEFAULT_DECIMALS,
           value_parser = clap::value_parser!(u8).range(MIN_DECIMALS as i64..=MAX_DECIMALS as i64).map(usize::from))]
     decimals: usize,
-    /// pose (flange pose, default), position (measured point) or paper (one step, eq. 12–14).
+    /// pose (flange pose), position (measured point) or paper (one step, eq. 12–14).
     #[arg(long, default_value = "pose")]
     mode: Mode,
     /// Largest allowed correction per joint, degrees.
@@ -50,11 +59,12 @@ pub struct Args {
     robot: Option<PathBuf>,
     /// The RAPID program; stdin when absent or `-`.
     input: Option<PathBuf>,
-    /// Where to write the rewritten program; stdout when absent or `-`.
-    #[arg(short = 'o', long = "output")]
+    /// Where to write the rewritten program; stdout when absent or `-`. Written only when
+    /// the whole program succeeds; on failure an older file of that name is removed.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Write every change and finding to this CSV file.
-    #[arg(long)]
+    /// Write every change, finding and problem to this CSV file (on failure too).
+    #[arg(long, value_name = "FILE")]
     report: Option<PathBuf>,
 }
 
@@ -150,8 +160,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let in_name = real_path(&args.input)
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "<stdin>".to_string());
+    if let (Some(i), Some(o)) = (real_path(&args.input), real_path(&args.output)) {
+        if let (Ok(a), Ok(b)) = (i.canonicalize(), o.canonicalize()) {
+            anyhow::ensure!(
+                a != b,
+                "-o {} is the input program: write the rewritten program to another file",
+                o.display()
+            );
+        }
+    }
     let mut input: Box<dyn Read> = match real_path(&args.input) {
-        Some(p) => Box::new(File::open(p).with_context(|| format!("opening {}", p.display()))?),
+        Some(p) => Box::new(File::open(p).with_context(|| format!("cannot read {}", p.display()))?),
         None => Box::new(std::io::stdin().lock()),
     };
     let mut sink = match real_path(&args.output) {
@@ -163,6 +182,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let mut out = Vec::with_capacity(CHUNK_BYTES * 2);
     let mut events = Vec::new();
     let mut all_events = Vec::new();
+    // The input so far: on failure the whole program is checked once more.
+    let mut seen = Vec::new();
+    let mut failure = None;
     loop {
         let n = match input.read(&mut chunk) {
             Ok(0) => break,
@@ -170,15 +192,29 @@ pub fn run(args: Args) -> Result<ExitCode> {
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e).with_context(|| format!("reading {in_name}")),
         };
-        rw.feed(&chunk[..n], &comp, &mut out, &mut events)
-            .with_context(|| format!("{in_name}: nothing was written"))?;
+        seen.extend_from_slice(&chunk[..n]);
+        if let Err(e) = rw.feed(&chunk[..n], &comp, &mut out, &mut events) {
+            failure = Some(e);
+            break;
+        }
         drain(&mut sink, &mut out, &mut events, &mut all_events)?;
     }
-    rw.finish(&comp, &mut out, &mut events)
-        .with_context(|| format!("{in_name}: nothing was written"))?;
+    if failure.is_none() {
+        if let Err(e) = rw.finish(&comp, &mut out, &mut events) {
+            failure = Some(e);
+        }
+    }
+    if let Some(first) = failure {
+        drain(&mut sink, &mut out, &mut events, &mut all_events)?;
+        input
+            .read_to_end(&mut seen)
+            .with_context(|| format!("reading {in_name}"))?;
+        drop(sink);
+        return Err(fail(&args, &in_name, first, &seen, &comp, &all_events));
+    }
     drain(&mut sink, &mut out, &mut events, &mut all_events)?;
     if let Some(p) = &args.report {
-        write_report(p, &all_events)?;
+        write_report(p, &all_events, &[])?;
     }
     match sink {
         Sink::File(f) => f.commit()?,
@@ -193,12 +229,146 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .filter(|e| matches!(e, Event::Rewritten(_)))
         .count();
     eprintln!(
-        "abscomp rewrite: {} statements, {} targets rewritten, {} findings",
-        rw.statements(),
-        rewritten,
-        all_events.len() - rewritten
+        "abscomp rewrite: {}, {} rewritten, {}",
+        count(rw.statements() as usize, "statement", "statements"),
+        count(rewritten, "target", "targets"),
+        count(all_events.len() - rewritten, "finding", "findings")
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `1 target`, `2 targets`.
+pub fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// One problem that stops a rewrite: where, a short code and the sentence.
+#[derive(Clone, Debug, PartialEq)]
+struct Problem {
+    line: u64,
+    column: u64,
+    code: String,
+    message: String,
+}
+
+impl Problem {
+    fn from_error(e: &RewriteError) -> Problem {
+        let code = match &e.kind {
+            RewriteErrorKind::Refused(r) => r.code().to_string(),
+            RewriteErrorKind::Finding(k, _) => k.code().to_string(),
+            RewriteErrorKind::StatementTooLong { .. } => "statement_too_long".to_string(),
+            RewriteErrorKind::Malformed(_) => "malformed".to_string(),
+            RewriteErrorKind::Unterminated => "unterminated".to_string(),
+            _ => "error".to_string(),
+        };
+        Problem {
+            line: e.line,
+            column: e.column,
+            code,
+            message: e.kind.to_string(),
+        }
+    }
+}
+
+/// Every problem of `program` under `options`: `first` (what stopped the stream), then
+/// what a scan of the whole program finds (refused compensations, and findings under
+/// `reject`), in line order, at most [`MAX_PROBLEMS`]. The bool says whether the scan
+/// itself stopped early (at a malformed target), so later lines are unchecked.
+fn all_problems(
+    first: &RewriteError,
+    program: &[u8],
+    comp: &Compensator,
+    policy: Policy,
+) -> (Vec<Problem>, Option<u64>) {
+    let mut problems = vec![Problem::from_error(first)];
+    let mut stopped_at = None;
+    match scan_targets(program) {
+        Ok(scan) => {
+            if policy == Policy::Reject {
+                for f in &scan.findings {
+                    problems.push(Problem {
+                        line: f.line,
+                        column: f.column,
+                        code: f.kind.code().to_string(),
+                        message: format!("{} ({}): {}", f.kind, f.kind.code(), f.message),
+                    });
+                }
+            }
+            for t in &scan.targets {
+                if let Err(r) = comp.compensate(&t.rax_deg) {
+                    problems.push(Problem {
+                        line: t.line,
+                        column: t.column,
+                        code: r.code().to_string(),
+                        message: format!("compensation refused ({}): {r}", r.code()),
+                    });
+                }
+            }
+        }
+        Err(e) => {
+            stopped_at = Some(e.line);
+            problems.push(Problem::from_error(&e));
+        }
+    }
+    let head = problems.remove(0);
+    problems.retain(|p| {
+        (p.line, p.column) != (head.line, head.column)
+            && (p.line, &p.code) != (head.line, &head.code)
+    });
+    problems.sort_by_key(|p| (p.line, p.column));
+    problems.dedup_by_key(|p| (p.line, p.column));
+    problems.insert(0, head);
+    (problems, stopped_at)
+}
+
+/// The failure: lists every problem, writes the report, removes an older `-o` file.
+fn fail(
+    args: &Args,
+    in_name: &str,
+    first: RewriteError,
+    program: &[u8],
+    comp: &Compensator,
+    events: &[Event],
+) -> anyhow::Error {
+    let (problems, stopped_at) = all_problems(&first, program, comp, args.policy);
+    let mut text = format!(
+        "{in_name}: {}, nothing written",
+        count(problems.len(), "problem", "problems")
+    );
+    for p in problems.iter().take(MAX_PROBLEMS) {
+        text += &format!("\n  line {}, column {}: {}", p.line, p.column, p.message);
+    }
+    if problems.len() > MAX_PROBLEMS {
+        text += &format!("\n  … and {} more", problems.len() - MAX_PROBLEMS);
+    }
+    if let Some(line) = stopped_at {
+        text += &format!("\n  (the check stopped at line {line}: later lines were not checked)");
+    }
+    if let Some(p) = &args.report {
+        match write_report(p, events, &problems) {
+            Ok(()) => text += &format!("\n  report written to {}", p.display()),
+            Err(e) => text += &format!("\n  the report could not be written: {e:#}"),
+        }
+    }
+    if let Some(o) = real_path(&args.output) {
+        if o.exists() {
+            match std::fs::remove_file(o) {
+                Ok(()) => {
+                    text += &format!(
+                        "\n  removed {} from an earlier run, so it cannot be taken for this one's",
+                        o.display()
+                    )
+                }
+                Err(e) => {
+                    text += &format!(
+                    "\n  {} is from an earlier run and could not be removed ({e}): do not use it",
+                    o.display()
+                )
+                }
+            }
+        }
+    }
+    anyhow::anyhow!(text)
 }
 
 /// Moves emitted bytes to the sink and events to the list, logging findings.
@@ -222,8 +392,8 @@ fn drain(
     Ok(())
 }
 
-/// The CSV report: one row per change or finding.
-fn write_report(path: &Path, events: &[Event]) -> Result<()> {
+/// The CSV report: one row per change or finding, then one `error` row per problem.
+fn write_report(path: &Path, events: &[Event], problems: &[Problem]) -> Result<()> {
     let mut file = AtomicFile::create(path)?;
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["event", "line", "column", "name"];
@@ -268,6 +438,17 @@ fn write_report(path: &Path, events: &[Event]) -> Result<()> {
                 row.extend([f.kind.code().to_string(), f.message.clone()]);
             }
         }
+        w.write_record(&row)?;
+    }
+    for p in problems {
+        let mut row = vec![
+            "error".to_string(),
+            p.line.to_string(),
+            p.column.to_string(),
+            String::new(),
+        ];
+        row.extend((0..14).map(|_| String::new()));
+        row.extend([p.code.clone(), p.message.clone()]);
         w.write_record(&row)?;
     }
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -1,12 +1,14 @@
 //! `abscomp serve`: the daemon between the OLP sender and the controller.
 
 use anyhow::{Context, Result};
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tokio::net::TcpListener;
 use tokio::signal::unix::{signal, SignalKind};
 use tokio_util::sync::CancellationToken;
 
+use abscomp::compensate::Mode;
 use abscomp::config::daemon::RawDaemonConfig;
 use abscomp::daemon::{run as run_daemon, Daemon};
 use abscomp::rapid::Policy;
@@ -18,11 +20,12 @@ pub struct Args {
     /// The daemon config (TOML), e.g. config/abscomp.toml.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Address for the sender, IP:PORT (port 0 picks a free one and logs it).
-    #[arg(long)]
+    /// Address for the sender, HOST:PORT (a host name is resolved; port 0 picks a free
+    /// one and logs it). Default: the file's `listen`.
+    #[arg(long, value_name = "HOST:PORT", value_parser = super::io::parse_listen_addr)]
     listen: Option<String>,
-    /// The controller's RAPID server, HOST:PORT.
-    #[arg(long)]
+    /// The controller's RAPID server, HOST:PORT. Default: the file's `controller`.
+    #[arg(long, value_name = "HOST:PORT", value_parser = super::io::parse_host_port)]
     controller: Option<String>,
     /// Parameter file (TOML) to compensate with; re-read on SIGHUP.
     #[arg(long)]
@@ -31,15 +34,50 @@ pub struct Args {
     /// Default: loopback only.
     #[arg(long = "allow", value_name = "CIDR")]
     allow: Vec<String>,
-    /// Audit log (JSON lines), appended to.
-    #[arg(long)]
+    /// Audit log (JSON lines), appended to. Default: the file's `audit_log`, else
+    /// abscomp-audit.jsonl in the working folder.
+    #[arg(long, value_name = "FILE")]
     audit_log: Option<PathBuf>,
-    /// reject (default) or warn: what to do with targets text cannot reach.
+    /// What a target that text cannot reach does: reject (error) or warn (report, pass).
+    /// Default: the file's `compensation.policy`, else reject.
     #[arg(long)]
     policy: Option<Policy>,
+    /// pose (flange pose), position (measured point) or paper (one step, eq. 12–14).
+    /// Default: the file's `compensation.mode`, else pose.
+    #[arg(long)]
+    mode: Option<Mode>,
+    /// Largest allowed correction per joint, degrees. Default: the file's
+    /// `compensation.max_correction_deg`, else 0.5.
+    #[arg(long)]
+    max_correction_deg: Option<f64>,
+    /// Decimals of a rewritten joint value, degrees (1 to 7). Default: the file's
+    /// `compensation.decimals`, else 4.
+    #[arg(long)]
+    decimals: Option<usize>,
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
+}
+
+/// Refuses a controller address that is the daemon's own listening socket: the daemon
+/// would connect to itself and answer `busy`, then `controller-lost`.
+fn refuse_self_loop(local: SocketAddr, controller: &str) -> Result<()> {
+    // A name that does not resolve now may resolve later; the daemon reports it then.
+    let Ok(addrs) = controller.to_socket_addrs() else {
+        return Ok(());
+    };
+    for a in addrs {
+        let same_host = a.ip() == local.ip()
+            || (local.ip().is_unspecified() && (a.ip().is_loopback() || a.ip().is_unspecified()))
+            || (local.ip().is_loopback() && a.ip().is_loopback());
+        if a.port() == local.port() && same_host {
+            anyhow::bail!(
+                "--controller {controller} is this daemon's own listening address {local}: it \
+                 would connect to itself; give the controller's RAPID server address"
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Runs the daemon until SIGTERM or SIGINT; SIGHUP reloads the parameter file.
@@ -70,6 +108,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
     if args.robot.is_some() {
         raw.robot = args.robot;
     }
+    if args.mode.is_some() {
+        raw.compensation.mode = args.mode;
+    }
+    if args.max_correction_deg.is_some() {
+        raw.compensation.max_correction_deg = args.max_correction_deg;
+    }
+    if args.decimals.is_some() {
+        raw.compensation.decimals = args.decimals;
+    }
     let config = raw.validate()?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -77,10 +124,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .context("starting the async runtime")?;
     runtime.block_on(async {
         let listen = config.listen;
+        let daemon_controller = config.controller.clone();
         let daemon = Daemon::new(config)?;
         let listener = TcpListener::bind(listen)
             .await
             .with_context(|| format!("cannot listen on {listen}"))?;
+        let local = listener
+            .local_addr()
+            .context("reading the listening address")?;
+        refuse_self_loop(local, &daemon_controller)?;
         let shutdown = CancellationToken::new();
         let mut term = signal(SignalKind::terminate())?;
         let mut int = signal(SignalKind::interrupt())?;

@@ -1,17 +1,18 @@
 //! `abscomp simulate`: synthetic measurements from a "true" parameter file.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use abscomp::config::Anchor;
 use abscomp::identify::plan::{random_poses, PoseSpace};
 use abscomp::identify::simulate::{simulate_distances, simulate_points, DEFAULT_ANCHOR};
 use abscomp::identify::Kind;
 use abscomp::kinematics::Kinematics;
 use abscomp::sim::{Rng, Tracker};
 
-use super::io::{load_params, load_robot, read_joint_rows};
+use super::io::{load_params, load_robot, read_input, read_joint_rows};
 
 /// Arguments of `abscomp simulate`.
 #[derive(clap::Args, Debug)]
@@ -31,6 +32,10 @@ pub struct Args {
     /// points (tracker) or distances (draw-wire).
     #[arg(long, default_value = "points")]
     kind: Kind,
+    /// For distances: the fixed point of the draw-wire X,Y,Z (mm, in {m}) when the truth
+    /// file has no [anchor] (the file's wins otherwise).
+    #[arg(long = "anchor-mm", value_name = "X,Y,Z", value_parser = super::identify::parse_xyz, allow_hyphen_values = true)]
+    anchor_mm: Option<[f64; 3]>,
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -50,10 +55,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             let mut rng = Rng::new(args.seed ^ 0x9E37_79B9_7F4A_7C15);
             random_poses(&robot, &PoseSpace::new(truth.tool_mm), n, &mut rng)?
         } else {
-            let file = std::fs::File::open(&args.poses)
-                .with_context(|| format!("cannot open the pose file {}", args.poses))?;
+            let bytes = read_input(Some(Path::new(&args.poses)), "the pose file")?;
             let mut poses = Vec::new();
-            for row in read_joint_rows(file)? {
+            for row in read_joint_rows(&bytes, "simulate")? {
                 match row.q_deg {
                     Ok(q) => poses.push(q),
                     Err(msg) => bail!("{}: line {}: {msg}", args.poses, row.line),
@@ -66,7 +70,24 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let set = match args.kind {
         Kind::Points => simulate_points(&kin, &poses, &mut tracker),
         Kind::Distances => {
-            let anchor = truth.anchor.unwrap_or(DEFAULT_ANCHOR);
+            let anchor = match (truth.anchor, args.anchor_mm) {
+                (Some(a), _) => a,
+                (None, Some([x_mm, y_mm, z_mm])) => Anchor {
+                    x_mm,
+                    y_mm,
+                    z_mm,
+                    length_offset_mm: 0.0,
+                },
+                (None, None) => bail!(
+                    "{}: no [anchor]: distances are measured from a fixed point; add an \
+                     [anchor] section (x_mm, y_mm, z_mm, length_offset_mm) or give \
+                     --anchor-mm X,Y,Z (e.g. --anchor-mm {},{},{})",
+                    args.truth.display(),
+                    DEFAULT_ANCHOR.x_mm,
+                    DEFAULT_ANCHOR.y_mm,
+                    DEFAULT_ANCHOR.z_mm
+                ),
+            };
             simulate_distances(&kin, &poses, &anchor, &mut tracker)
         }
     };

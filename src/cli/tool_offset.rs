@@ -18,8 +18,8 @@ pub struct Args {
     #[arg(long)]
     measurements: PathBuf,
     /// The tool's X,Y in the flange frame (mm), which one circle cannot separate from Z.
-    #[arg(long, value_parser = parse_xy, default_value = "0,0", allow_hyphen_values = true)]
-    xy: [f64; 2],
+    #[arg(long = "xy-mm", alias = "xy", value_name = "X,Y", value_parser = parse_xy, default_value = "0,0", allow_hyphen_values = true)]
+    xy_mm: [f64; 2],
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -37,11 +37,11 @@ fn parse_xy(text: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// Prints the tool offset and the `--tool` argument for `abscomp identify`.
+/// Prints the tool offset and the `--tool-mm` argument for `abscomp identify`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let robot = load_robot(args.robot.as_deref())?;
     let (set, _) = read_measurements(&args.measurements, &robot)?;
-    let t = tool_offset(&robot, &set, args.xy).context("tool offset")?;
+    let t = tool_offset(&robot, &set, args.xy_mm).context("tool offset")?;
     println!(
         "tool offset: [{:.4}, {:.4}, {:.4}] mm from {} points ({})",
         t.tool_mm[0],
@@ -58,6 +58,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     );
     println!("radius about the z5 axis: {:.4} mm", t.radius_mm);
-    println!("--tool {},{},{}", t.tool_mm[0], t.tool_mm[1], t.tool_mm[2]);
+    println!("(the z found is the tool's z plus Δd_6: a joint-5 rotation cannot tell them apart)");
+    println!(
+        "--tool-mm {:.4},{:.4},{:.4}",
+        t.tool_mm[0], t.tool_mm[1], t.tool_mm[2]
+    );
     Ok(ExitCode::SUCCESS)
 }

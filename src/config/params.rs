@@ -199,13 +199,19 @@ impl ParamFile {
 
     /// Parses and validates a parameter file's bytes; `origin` names it in errors.
     pub fn from_bytes(bytes: &[u8], origin: &str) -> Result<ParamFile, ParamFileError> {
-        let text = std::str::from_utf8(bytes).map_err(|e| ParamFileError::Parse {
-            path: origin.to_string(),
-            message: format!("not UTF-8 text: {e}"),
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            let (line, column) = line_column(bytes, e.valid_up_to());
+            ParamFileError::Parse {
+                path: origin.to_string(),
+                message: format!(
+                    "line {line}, column {column}: not UTF-8 text (a Latin-1 or other 8-bit \
+                     character, perhaps in a comment): save the file as UTF-8"
+                ),
+            }
         })?;
         let raw: RawFile = toml::from_str(text).map_err(|e| ParamFileError::Parse {
             path: origin.to_string(),
-            message: e.to_string(),
+            message: toml_error_line(text, &e),
         })?;
         let mut file = raw.validate(origin)?;
         file.sha256 = sha256_hex(bytes);
@@ -351,6 +357,37 @@ fn check_value(_key: &str, v: f64, max: f64, unit: &str) -> Result<(), String> {
 pub fn sha256_hex(bytes: &[u8]) -> String {
     let digest = Sha256::digest(bytes);
     digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// 1-based line and column (characters) of byte `offset` in `bytes`.
+pub fn line_column(bytes: &[u8], offset: usize) -> (usize, usize) {
+    let before = &bytes[..offset.min(bytes.len())];
+    let line = 1 + before.iter().filter(|&&b| b == b'\n').count();
+    let start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    let column = 1 + String::from_utf8_lossy(&before[start..]).chars().count();
+    (line, column)
+}
+
+/// A toml error on one line, `TOML error at line L, column C: message`: toml's own text
+/// quotes the file over several lines, which a log line should not.
+pub fn toml_error_line(text: &str, e: &toml::de::Error) -> String {
+    let message = e
+        .message()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ");
+    match e.span() {
+        Some(span) => {
+            let (line, column) = line_column(text.as_bytes(), span.start);
+            format!("TOML error at line {line}, column {column}: {message}")
+        }
+        None => format!("TOML error: {message}"),
+    }
 }
 
 #[cfg(test)]

@@ -279,7 +279,7 @@ async fn serve(
         bytes_forwarded = report.bytes_forwarded,
         targets_rewritten = report.targets_rewritten,
         reply_bytes = report.reply_bytes,
-        end = ?report.end,
+        end = %report.end,
         "session ended"
     );
 }

@@ -113,6 +113,31 @@ pub enum End {
     },
 }
 
+/// A log's words for how a session ended: `completed`, `refused at line 3: …`.
+impl std::fmt::Display for End {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            End::Completed => write!(f, "completed"),
+            End::Refused { line, reason } => write!(f, "refused at line {line}: {reason}"),
+            End::LineTooLong { line } => write!(f, "line {line} too long"),
+            End::Audit { line, reason } => {
+                write!(f, "audit log not written at line {line}: {reason}")
+            }
+            End::SenderLost { after_line, reason } => {
+                write!(f, "sender lost after line {after_line}: {reason}")
+            }
+            End::SenderIdle { after_line } => write!(f, "sender idle after line {after_line}"),
+            End::ControllerLost { after_line, reason } => {
+                write!(f, "controller lost after line {after_line}: {reason}")
+            }
+            End::ControllerStalled { after_line } => {
+                write!(f, "controller stalled after line {after_line}")
+            }
+            End::Shutdown { after_line } => write!(f, "shut down after line {after_line}"),
+        }
+    }
+}
+
 impl End {
     /// The daemon's last line to the sender, if it gets one.
     pub fn daemon_line(&self, limits: &Limits) -> Option<String> {

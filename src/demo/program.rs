@@ -121,6 +121,20 @@ fn path_deg(n: usize, seed: u64) -> Vec<[f64; 6]> {
     out
 }
 
+/// A RAPID module `name` of plain inline `MoveAbsJ` statements, one per pose (degrees, 4
+/// decimals, external axes unused), at v200 with zone `fine` so each pose is reached and
+/// still when it is measured.
+pub fn moves_module(name: &str, poses_deg: &[[f64; 6]]) -> String {
+    let mut s = format!("MODULE {name}\n  PROC main()\n");
+    for q in poses_deg {
+        s += &format!(
+            "    MoveAbsJ [[{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}],[9E9,9E9,9E9,9E9,9E9,9E9]], v200, fine, tool0;\n",
+            q[0], q[1], q[2], q[3], q[4], q[5]
+        );
+    }
+    s + "  ENDPROC\nENDMODULE\n"
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -32,8 +32,6 @@ pub const DEMO_TOOL_MM: [f64; 3] = [0.0, 0.0, 17.8109];
 pub const PASS_AFTER_MEAN_MM: f64 = 0.02;
 /// "Before" must exceed this mean error (mm): otherwise there was nothing to compensate.
 pub const PASS_BEFORE_MEAN_MM: f64 = 0.2;
-/// Joint-5 angles of the tool-offset rotation, degrees (the other joints at 0).
-const TOOL_ROTATION_Q5_DEG: [f64; 6] = [-60.0, -30.0, 0.0, 30.0, 60.0, 90.0];
 /// Longest the demo waits for one program run, seconds.
 const RUN_TIMEOUT_S: u64 = 120;
 
@@ -219,18 +217,6 @@ async fn stream(
     Ok(replies)
 }
 
-/// A RAPID module of plain inline `MoveAbsJ` statements.
-fn moves_module(name: &str, poses_deg: &[[f64; 6]]) -> String {
-    let mut s = format!("MODULE {name}\n  PROC main()\n");
-    for q in poses_deg {
-        s += &format!(
-            "    MoveAbsJ [[{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}],[9E9,9E9,9E9,9E9,9E9,9E9]], v200, fine, tool0;\n",
-            q[0], q[1], q[2], q[3], q[4], q[5]
-        );
-    }
-    s + "  ENDPROC\nENDMODULE\n"
-}
-
 /// Reads a mock's ledger as point measurements.
 fn read_ledger(path: &Path, robot: &RobotModel) -> Result<MeasurementSet, DemoError> {
     let bytes = std::fs::read(path).map_err(io(format!("reading {}", path.display())))?;
@@ -291,13 +277,10 @@ pub async fn run(opts: &DemoOptions) -> Result<DemoReport, DemoError> {
         &shutdown,
     )
     .await?;
-    let rotation: Vec<[f64; 6]> = TOOL_ROTATION_Q5_DEG
-        .iter()
-        .map(|q5| [0.0, 0.0, 0.0, 0.0, *q5, 0.0])
-        .collect();
+    let rotation = crate::identify::tool_offset::rotation_poses_deg();
     stream(
         tool_mock,
-        moves_module("ToolOffset", &rotation).as_bytes(),
+        crate::demo::program::moves_module("ToolOffset", &rotation).as_bytes(),
         rotation.len(),
         "the tool-offset rotation",
     )
@@ -332,7 +315,7 @@ pub async fn run(opts: &DemoOptions) -> Result<DemoReport, DemoError> {
     .await?;
     stream(
         meas_mock,
-        moves_module("Calibration", &plan.poses_deg).as_bytes(),
+        crate::demo::program::moves_module("Calibration", &plan.poses_deg).as_bytes(),
         plan.poses_deg.len(),
         "the calibration poses",
     )

@@ -62,6 +62,8 @@ pub fn table_viii(rows: &[(&str, ErrorStats, ErrorStats)]) -> String {
         );
     }
     s += "(errors in mm; the paper's figures are laser-tracker measurements on a real IRB 120)\n";
+    s += "(the paper's own table prints a max below the mean, e.g. mean 0.9509, max 0.8080: \
+          quoted as printed)\n";
     s
 }
 

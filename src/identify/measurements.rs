@@ -155,19 +155,26 @@ impl MeasurementSet {
             .trim(csv::Trim::All)
             .flexible(true)
             .from_reader(bytes);
+        // Byte headers: a column the file does not need may hold any bytes (Latin-1 too).
         let headers = rdr
-            .headers()
+            .byte_headers()
             .map_err(|e| MeasurementError::Header {
                 message: format!("unreadable header: {e}"),
             })?
             .clone();
-        let col = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
+        let fields = crate::linetools::header_fields(&headers);
+        let col = |name: &str| {
+            fields
+                .iter()
+                .position(|h| h.eq_ignore_ascii_case(name.as_bytes()))
+        };
         let mut q_cols = [0usize; 6];
         for (k, c) in q_cols.iter_mut().enumerate() {
             let name = format!("q{}", k + 1);
             *c = col(&name).ok_or_else(|| MeasurementError::Header {
                 message: format!(
-                    "no column `{name}`: expected q1..q6 (degrees) then x,y,z (points, mm) or L (distances, mm)"
+                    "no column `{name}`: expected q1..q6 (degrees) then x,y,z (points, mm) or L (distances, mm); {}",
+                    crate::linetools::describe_header(&fields)
                 ),
             })?;
         }
@@ -199,7 +206,7 @@ impl MeasurementSet {
         let lines = LineIndex::new(bytes);
         let mut rows = Vec::new();
         let mut bad = Vec::new();
-        for rec in rdr.records() {
+        for rec in rdr.byte_records() {
             let rec = match rec {
                 Ok(r) => r,
                 Err(e) => {
@@ -266,14 +273,15 @@ impl MeasurementSet {
 }
 
 fn parse_row(
-    rec: &csv::StringRecord,
+    rec: &csv::ByteRecord,
     q_cols: &[usize; 6],
     value_cols: &[(usize, &str)],
     kind: Kind,
     robot: &RobotModel,
 ) -> Result<([f64; 6], Observed), String> {
     let number = |c: usize, name: &str| -> Result<f64, String> {
-        let text = rec.get(c).ok_or_else(|| format!("{name} is missing"))?;
+        let bytes = rec.get(c).ok_or_else(|| format!("{name} is missing"))?;
+        let text = String::from_utf8_lossy(bytes);
         let v: f64 = text
             .parse()
             .map_err(|_| format!("{name} = `{text}` is not a number"))?;

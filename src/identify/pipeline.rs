@@ -182,6 +182,10 @@ pub fn identify(
     let mut excluded: Vec<usize> = Vec::new();
     // A refit without the outliers starts where the last fit ended.
     let mut warm_start: Option<DVector<f64>> = None;
+    // Refit: each left-out row's deviation and the threshold of the fit that flagged it,
+    // so the report shows the figures `refuse` would have shown.
+    let mut flagged_when_left_out: Vec<(usize, f64)> = Vec::new();
+    let mut first_threshold_mm: Option<f64> = None;
     let (fit, scan_result) = loop {
         let active = set.filtered(|i| !excluded.contains(&i));
         let fit = fit_rows(robot, &active, opts, structural, warm_start.as_ref())?;
@@ -207,6 +211,8 @@ pub fn identify(
                     .collect(),
             });
         }
+        flagged_when_left_out.extend(s.flagged.iter().filter(|f| new.contains(&f.0)).copied());
+        first_threshold_mm.get_or_insert(s.threshold_mm);
         excluded.extend(new);
         excluded.sort_unstable();
         warm_start = Some(fit.x.clone());
@@ -292,9 +298,9 @@ pub fn identify(
         .map(|&i| Flagged {
             index: i,
             line: set.rows[i].line,
-            deviation_mm: scan_result
-                .flagged
+            deviation_mm: flagged_when_left_out
                 .iter()
+                .chain(scan_result.flagged.iter())
                 .find(|f| f.0 == i)
                 .map(|f| f.1)
                 .unwrap_or_else(|| fit_after_mm[i]),
@@ -319,7 +325,7 @@ pub fn identify(
         uncertainty,
         outliers_removed: !excluded.is_empty(),
         flagged,
-        outlier_threshold_mm: scan_result.threshold_mm,
+        outlier_threshold_mm: first_threshold_mm.unwrap_or(scan_result.threshold_mm),
         poses_total: set.len(),
         poses_used: set.len() - excluded.len(),
         residual_rms_mm: rms(&fit.residuals),

@@ -24,7 +24,7 @@ fn write_report(
     writeln!(s, "==============================")?;
     writeln!(
         s,
-        "data: {} {} poses, {} used{}",
+        "data: {} poses ({}), {} used{}",
         id.poses_total,
         id.kind,
         id.poses_used,

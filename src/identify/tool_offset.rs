@@ -72,6 +72,19 @@ pub struct ToolOffset {
     pub circle_rms_mm: Option<f64>,
 }
 
+/// Joint-5 angles of the tool-offset measurement, degrees: six positions over 150°, the
+/// other joints at 0 (what `abscomp plan --tool-offset` and the demo measure).
+pub const ROTATION_Q5_DEG: [f64; 6] = [-60.0, -30.0, 0.0, 30.0, 60.0, 90.0];
+
+/// The poses of the tool-offset measurement (degrees): joint 5 alone at
+/// [`ROTATION_Q5_DEG`].
+pub fn rotation_poses_deg() -> Vec<[f64; 6]> {
+    ROTATION_Q5_DEG
+        .iter()
+        .map(|q5| [0.0, 0.0, 0.0, 0.0, *q5, 0.0])
+        .collect()
+}
+
 /// The tool offset from point measurements where only joint 5 moves; `xy_mm` are the tool's
 /// x and y in {6} (mm), which one circle cannot separate from z.
 pub fn tool_offset(

@@ -6,7 +6,10 @@
 use std::path::PathBuf;
 
 /// The read-only `shared/` folder: `ABSCOMP_SHARED`, else `../shared` beside the checkout.
-/// `None` (with a message saying the test is skipped) when it is not there.
+/// `None` when it is not there: the test is skipped with a `SKIPPED` line written straight
+/// to the process's stderr, past the test harness's capture, so a normal `cargo test` run
+/// shows it. With `ABSCOMP_REQUIRE_SHARED` set (`.ci/run` sets it) a missing folder fails
+/// the test instead.
 pub fn shared_dir(test: &str) -> Option<PathBuf> {
     let dir = match std::env::var_os("ABSCOMP_SHARED") {
         Some(d) => PathBuf::from(d),
@@ -17,8 +20,16 @@ pub fn shared_dir(test: &str) -> Option<PathBuf> {
     if dir.join("spec").is_dir() {
         Some(dir)
     } else {
-        eprintln!(
-            "{test}: skipped, shared/ not found at {} (set ABSCOMP_SHARED)",
+        assert!(
+            std::env::var_os("ABSCOMP_REQUIRE_SHARED").is_none(),
+            "{test}: shared/ not found at {} and ABSCOMP_REQUIRE_SHARED is set",
+            dir.display()
+        );
+        // Not eprintln!: the harness captures that and shows it only for failures.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED {test}: shared/ not found at {} (set ABSCOMP_SHARED)",
             dir.display()
         );
         None

@@ -1,0 +1,574 @@
+//! The CSV plumbing of the line tools (`abscomp fk`, `abscomp compensate`): joint rows in,
+//! fixed-decimal rows out, at the speed of the CSV reader (`benches/linetools.rs` compares
+//! [`fk_csv`] with [`cat_csv`], a copy through the same reader and writer).
+//!
+//! - [`JointRows`] reads the columns `q1..q6` (degrees, any order, extra columns ignored,
+//!   any bytes in them) as byte records; a header without them is an error that says what
+//!   was found instead (an empty file, one `;`-separated column, the names seen).
+//! - [`RowWriter`] buffers output rows and prints numbers with [`push_fixed`] (itoa on the
+//!   scaled value, no `format!`).
+//! - [`RadianCheck`] notices a file whose every joint lies within ±π: radians, not degrees.
+
+use std::io::Write;
+
+use csv::ByteRecord;
+
+use crate::kinematics::{deg_to_rad, Kinematics};
+use crate::lines::LineIndex;
+
+/// Columns of [`describe_header`]'s list before it says "…".
+const SHOWN_COLUMNS: usize = 10;
+/// Bytes [`RowWriter`] holds before it writes them out.
+const FLUSH_BYTES: usize = 64 * 1024;
+
+/// Why a joint CSV cannot be read at all (bad rows are reported per row instead).
+#[derive(Debug, thiserror::Error)]
+pub enum JointCsvError {
+    /// The header lacks a `q` column; the message says what the header holds.
+    #[error("line 1: no column `{missing}` (expected q1,q2,q3,q4,q5,q6 in degrees); {found}")]
+    Header {
+        /// The first missing column.
+        missing: String,
+        /// What the header holds, from [`describe_header`].
+        found: String,
+    },
+    /// The header line itself could not be read.
+    #[error("line 1: unreadable header: {0}")]
+    Unreadable(String),
+}
+
+/// What a CSV header holds, for an error that names a missing column: "the file is
+/// empty", "found one column `q1;q2;…`: …separated by `;`…", or "found the columns …".
+pub fn describe_header(fields: &[&[u8]]) -> String {
+    let nonempty = fields.iter().any(|f| !f.is_empty());
+    if !nonempty {
+        return "the file is empty or its first line is blank: the first line must be the \
+                header"
+            .to_string();
+    }
+    if let [only] = fields {
+        for (sep, name) in [(b';', "`;`"), (b'\t', "tabs"), (b' ', "spaces")] {
+            if only.contains(&sep) {
+                return format!(
+                    "found one column `{}`: its fields seem separated by {name}; abscomp reads \
+                     comma-separated CSV",
+                    shorten(&String::from_utf8_lossy(only))
+                );
+            }
+        }
+    }
+    let mut names: Vec<String> = fields
+        .iter()
+        .take(SHOWN_COLUMNS)
+        .map(|f| format!("`{}`", shorten(&String::from_utf8_lossy(f))))
+        .collect();
+    if fields.len() > SHOWN_COLUMNS {
+        names.push("…".to_string());
+    }
+    format!(
+        "found {} column{}: {}",
+        fields.len(),
+        if fields.len() == 1 { "" } else { "s" },
+        names.join(", ")
+    )
+}
+
+/// At most 40 characters of `s`.
+fn shorten(s: &str) -> String {
+    const MAX_CHARS: usize = 40;
+    if s.chars().count() <= MAX_CHARS {
+        s.to_string()
+    } else {
+        s.chars().take(MAX_CHARS).collect::<String>() + "…"
+    }
+}
+
+/// The trimmed byte fields of a header record.
+pub fn header_fields(rec: &ByteRecord) -> Vec<&[u8]> {
+    rec.iter().map(|f| f.trim_ascii()).collect()
+}
+
+/// A reader of the columns `q1..q6` (degrees) of a CSV held in memory.
+pub struct JointRows<'a> {
+    bytes: &'a [u8],
+    rdr: csv::Reader<&'a [u8]>,
+    cols: [usize; 6],
+    record: ByteRecord,
+    lines: Option<LineIndex<'a>>,
+}
+
+/// One data row of [`JointRows`].
+pub struct JointRow<'r> {
+    /// Byte offset of the row in the input (for [`JointRows::line_of`]).
+    pub byte: u64,
+    /// The joints in degrees, or what is wrong with the row.
+    pub q_deg: Result<[f64; 6], String>,
+    /// The trimmed text of `q1..q6` as the file has it (empty for an unreadable row).
+    pub q_text: [&'r [u8]; 6],
+}
+
+impl<'a> JointRows<'a> {
+    /// Reads the header of `bytes` and finds `q1..q6` (case-insensitive).
+    pub fn new(bytes: &'a [u8]) -> Result<JointRows<'a>, JointCsvError> {
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(bytes);
+        let headers = rdr
+            .byte_headers()
+            .map_err(|e| JointCsvError::Unreadable(e.to_string()))?
+            .clone();
+        let fields = header_fields(&headers);
+        let mut cols = [0usize; 6];
+        for (k, col) in cols.iter_mut().enumerate() {
+            let name = format!("q{}", k + 1);
+            *col = fields
+                .iter()
+                .position(|h| h.eq_ignore_ascii_case(name.as_bytes()))
+                .ok_or_else(|| JointCsvError::Header {
+                    missing: name.clone(),
+                    found: describe_header(&fields),
+                })?;
+        }
+        Ok(JointRows {
+            bytes,
+            rdr,
+            cols,
+            record: ByteRecord::new(),
+            lines: None,
+        })
+    }
+
+    /// The next data row, `None` at the end.
+    pub fn next_row(&mut self) -> Option<JointRow<'_>> {
+        match self.rdr.read_byte_record(&mut self.record) {
+            Ok(false) => None,
+            Ok(true) => {
+                let byte = self.record.position().map(|p| p.byte()).unwrap_or(0);
+                let mut q_text: [&[u8]; 6] = [b""; 6];
+                let mut q = [0.0; 6];
+                let mut bad = None;
+                for k in 0..6 {
+                    match self.record.get(self.cols[k]) {
+                        Some(t) => {
+                            q_text[k] = t;
+                            match parse_number(t) {
+                                Some(v) => q[k] = v,
+                                None if bad.is_none() => {
+                                    bad = Some(format!(
+                                        "q{} = `{}` is not a finite number",
+                                        k + 1,
+                                        String::from_utf8_lossy(t)
+                                    ))
+                                }
+                                None => {}
+                            }
+                        }
+                        None if bad.is_none() => bad = Some(format!("q{} is missing", k + 1)),
+                        None => {}
+                    }
+                }
+                Some(JointRow {
+                    byte,
+                    q_deg: bad.map_or(Ok(q), Err),
+                    q_text,
+                })
+            }
+            Err(e) => {
+                let byte = e.position().map(|p| p.byte()).unwrap_or(0);
+                // Skip what the reader could not read; the next call goes on after it.
+                Some(JointRow {
+                    byte,
+                    q_deg: Err(format!("unreadable CSV row: {e}")),
+                    q_text: [b""; 6],
+                })
+            }
+        }
+    }
+
+    /// The 1-based line of a row's byte offset (the index is built on first use).
+    pub fn line_of(&mut self, byte: u64) -> u64 {
+        let bytes = self.bytes;
+        self.lines
+            .get_or_insert_with(|| LineIndex::new(bytes))
+            .line_of(byte)
+    }
+}
+
+/// A finite number from trimmed CSV text: plain decimals (`-12.3456`, up to 15 digits)
+/// exactly in one pass, anything else through `str::parse`.
+pub fn parse_number(text: &[u8]) -> Option<f64> {
+    /// Powers of ten that are exact in an f64.
+    const POW10: [f64; 16] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+    ];
+    let (neg, digits) = match text {
+        [b'-', rest @ ..] => (true, rest),
+        [b'+', rest @ ..] => (false, rest),
+        _ => (false, text),
+    };
+    let mut mantissa: u64 = 0;
+    let mut n_digits = 0usize;
+    let mut decimals: Option<usize> = None;
+    let mut plain = !digits.is_empty();
+    for &b in digits {
+        match b {
+            b'0'..=b'9' => {
+                mantissa = mantissa * 10 + u64::from(b - b'0');
+                n_digits += 1;
+                if let Some(d) = decimals.as_mut() {
+                    *d += 1;
+                }
+            }
+            b'.' if decimals.is_none() => decimals = Some(0),
+            _ => {
+                plain = false;
+                break;
+            }
+        }
+        if n_digits > 15 {
+            plain = false;
+            break;
+        }
+    }
+    if plain && n_digits > 0 {
+        // Both operands are exact, so the one division is correctly rounded.
+        let v = mantissa as f64 / POW10[decimals.unwrap_or(0)];
+        return Some(if neg { -v } else { v });
+    }
+    let v: f64 = std::str::from_utf8(text).ok()?.parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+/// Appends `x` with exactly `decimals` decimals (at most 9), as `{:.N}` prints it but for
+/// the last digit of a value that lies on a rounding tie after scaling.
+pub fn push_fixed(out: &mut Vec<u8>, x: f64, decimals: usize) {
+    const POW10: [u64; 10] = [
+        1,
+        10,
+        100,
+        1_000,
+        10_000,
+        100_000,
+        1_000_000,
+        10_000_000,
+        100_000_000,
+        1_000_000_000,
+    ];
+    let d = decimals.min(9);
+    let scale = POW10[d];
+    let scaled = (x.abs() * scale as f64).round();
+    if !x.is_finite() || scaled >= 9.0e15 {
+        let _ = write!(out, "{x:.d$}");
+        return;
+    }
+    let scaled = scaled as u64;
+    if x < 0.0 && scaled != 0 {
+        out.push(b'-');
+    }
+    let mut buf = itoa::Buffer::new();
+    out.extend_from_slice(buf.format(scaled / scale).as_bytes());
+    if d > 0 {
+        out.push(b'.');
+        let frac = buf.format(scaled % scale).as_bytes();
+        out.extend(std::iter::repeat_n(b'0', d - frac.len()));
+        out.extend_from_slice(frac);
+    }
+}
+
+/// Output rows held in a buffer and written in blocks.
+pub struct RowWriter<W: Write> {
+    /// The row being built and those not yet written.
+    pub buf: Vec<u8>,
+    out: W,
+}
+
+impl<W: Write> RowWriter<W> {
+    /// A writer onto `out`.
+    pub fn new(out: W) -> RowWriter<W> {
+        RowWriter {
+            buf: Vec::with_capacity(FLUSH_BYTES + 4096),
+            out,
+        }
+    }
+
+    /// Ends the current row; writes the buffer out once it is large.
+    pub fn end_row(&mut self) -> std::io::Result<()> {
+        self.buf.push(b'\n');
+        if self.buf.len() >= FLUSH_BYTES {
+            self.out.write_all(&self.buf)?;
+            self.buf.clear();
+        }
+        Ok(())
+    }
+
+    /// Writes everything out and flushes.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        self.out.write_all(&self.buf)?;
+        self.buf.clear();
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+/// Notices joint files written in radians: every joint of every row within ±π (and not
+/// all of them zero).
+#[derive(Default)]
+pub struct RadianCheck {
+    rows: u64,
+    largest_abs_deg: f64,
+}
+
+impl RadianCheck {
+    /// Takes one row's joints, degrees.
+    pub fn add(&mut self, q_deg: &[f64; 6]) {
+        self.rows += 1;
+        for v in q_deg {
+            self.largest_abs_deg = self.largest_abs_deg.max(v.abs());
+        }
+    }
+
+    /// A warning when the rows look like radians.
+    pub fn warning(&self) -> Option<String> {
+        (self.rows > 0
+            && self.largest_abs_deg > 0.0
+            && self.largest_abs_deg <= std::f64::consts::PI)
+            .then(|| {
+                format!(
+                    "every joint of all {} row(s) lies within ±π (largest |q| = {}): are these \
+                     radians? abscomp reads joints in degrees, as RAPID writes them",
+                    self.rows, self.largest_abs_deg
+                )
+            })
+    }
+}
+
+/// The header [`fk_csv`] writes.
+pub const FK_HEADER: &str = "q1,q2,q3,q4,q5,q6,x,y,z,qw,qx,qy,qz,flange_x,flange_y,flange_z,status";
+
+/// What [`fk_csv`] saw.
+#[derive(Debug, Default)]
+pub struct FkSummary {
+    /// Rows computed.
+    pub rows_ok: u64,
+    /// Rows refused as unreadable, with their line and reason.
+    pub bad: Vec<(u64, String)>,
+    /// A warning that the joints look like radians.
+    pub radians_warning: Option<String>,
+}
+
+/// Forward kinematics of every row of the joint CSV `input`: the joints as given, the
+/// measured point (mm, 6 decimals, the tool `tool_mm` in {6}), the flange orientation as a
+/// quaternion (9 decimals) and the flange origin (mm, 6 decimals), then `ok`. A bad row
+/// keeps its place with empty columns and `error: line N: …`.
+pub fn fk_csv(
+    input: &[u8],
+    kin: &Kinematics,
+    tool_mm: [f64; 3],
+    out: impl Write,
+) -> Result<FkSummary, FkCsvError> {
+    let mut rows = JointRows::new(input)?;
+    let mut w = RowWriter::new(out);
+    let tool = nalgebra::Vector3::from(tool_mm);
+    let mut summary = FkSummary::default();
+    let mut radians = RadianCheck::default();
+    w.buf.extend_from_slice(FK_HEADER.as_bytes());
+    w.end_row()?;
+    while let Some(row) = rows.next_row() {
+        match row.q_deg {
+            Ok(q) => {
+                radians.add(&q);
+                for (k, t) in row.q_text.iter().enumerate() {
+                    if k > 0 {
+                        w.buf.push(b',');
+                    }
+                    w.buf.extend_from_slice(t);
+                }
+                let f = kin.flange_frame(&deg_to_rad(&q));
+                let p = f.transform_point(&tool);
+                let r = nalgebra::UnitQuaternion::from_rotation_matrix(
+                    &nalgebra::Rotation3::from_matrix_unchecked(f.rot),
+                );
+                for v in [p.x, p.y, p.z] {
+                    w.buf.push(b',');
+                    push_fixed(&mut w.buf, v, 6);
+                }
+                for v in [r.w, r.i, r.j, r.k] {
+                    w.buf.push(b',');
+                    push_fixed(&mut w.buf, v, 9);
+                }
+                for v in [f.pos.x, f.pos.y, f.pos.z] {
+                    w.buf.push(b',');
+                    push_fixed(&mut w.buf, v, 6);
+                }
+                w.buf.extend_from_slice(b",ok");
+                summary.rows_ok += 1;
+            }
+            Err(msg) => {
+                let byte = row.byte;
+                let line = rows.line_of(byte);
+                let _ = write!(
+                    w.buf,
+                    ",,,,,,,,,,,,,,,,error: line {line}: {}",
+                    msg.replace(',', ";")
+                );
+                summary.bad.push((line, msg));
+            }
+        }
+        w.end_row()?;
+    }
+    w.finish()?;
+    summary.radians_warning = radians.warning();
+    Ok(summary)
+}
+
+/// A copy of a CSV through the same reader and writer as [`fk_csv`]: every record's
+/// trimmed fields joined by `,`. The baseline of the line tools' bench.
+pub fn cat_csv(input: &[u8], out: impl Write) -> std::io::Result<u64> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .has_headers(false)
+        .from_reader(input);
+    let mut w = RowWriter::new(out);
+    let mut rec = ByteRecord::new();
+    let mut n = 0;
+    while rdr
+        .read_byte_record(&mut rec)
+        .map_err(std::io::Error::other)?
+    {
+        for (k, f) in rec.iter().enumerate() {
+            if k > 0 {
+                w.buf.push(b',');
+            }
+            w.buf.extend_from_slice(f);
+        }
+        w.end_row()?;
+        n += 1;
+    }
+    w.finish()?;
+    Ok(n)
+}
+
+/// Why [`fk_csv`] stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum FkCsvError {
+    /// The header is not a joint CSV's.
+    #[error(transparent)]
+    Header(#[from] JointCsvError),
+    /// Writing the output failed.
+    #[error("writing the output: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fixed_decimals_read_back_within_half_a_unit() {
+        let mut rng = crate::sim::Rng::new(7);
+        for _ in 0..20_000 {
+            let x = (rng.uniform() - 0.5) * 10f64.powi((rng.uniform() * 8.0) as i32);
+            for d in [0usize, 4, 6, 9] {
+                let mut out = Vec::new();
+                push_fixed(&mut out, x, d);
+                let text = String::from_utf8(out).unwrap();
+                let std = format!("{x:.d$}");
+                let back: f64 = text.parse().unwrap();
+                let unit = 10f64.powi(-(d as i32));
+                assert!(
+                    (back - x).abs() <= 0.5 * unit * (1.0 + 1e-9) + x.abs() * 1e-15,
+                    "{x} with {d}: {text} (std {std})"
+                );
+                assert_eq!(text.len(), std.len(), "{x} with {d}: {text} vs {std}");
+            }
+        }
+    }
+
+    #[test]
+    fn plain_decimals_parse_exactly_like_std() {
+        for t in [
+            "0",
+            "-0.5",
+            "12.3456",
+            "+7",
+            "179.9999",
+            "123456789012345",
+            "1e3",
+            "-1.5E-2",
+        ] {
+            assert_eq!(parse_number(t.as_bytes()), t.parse::<f64>().ok(), "{t}");
+        }
+        let mut rng = crate::sim::Rng::new(3);
+        for _ in 0..20_000 {
+            let t = format!("{:.4}", (rng.uniform() - 0.5) * 360.0);
+            assert_eq!(parse_number(t.as_bytes()), t.parse::<f64>().ok(), "{t}");
+        }
+        for t in ["", "-", ".", "abc", "1.2.3", "NaN", "inf", "1,5"] {
+            assert_eq!(parse_number(t.as_bytes()), None, "{t}");
+        }
+    }
+
+    #[test]
+    fn a_header_without_q_columns_says_what_it_holds() {
+        let msg = |csv: &str| JointRows::new(csv.as_bytes()).err().unwrap().to_string();
+        assert!(msg("").contains("the file is empty"), "{}", msg(""));
+        let semi = msg("q1;q2;q3;q4;q5;q6\n1;2;3;4;5;6\n");
+        assert!(semi.contains("separated by `;`"), "{semi}");
+        assert!(semi.contains("q1;q2;q3"), "{semi}");
+        let other = msg("a,b,q1\n");
+        assert!(other.contains("no column `q2`"), "{other}");
+        assert!(other.contains("found 3 columns: `a`, `b`, `q1`"), "{other}");
+    }
+
+    #[test]
+    fn non_utf8_in_an_extra_column_is_ignored() {
+        let csv = b"q1,q2,q3,q4,q5,q6,note \xe9\n1,2,3,4,5,6,caf\xe9\n";
+        let mut rows = JointRows::new(csv).unwrap();
+        let row = rows.next_row().unwrap();
+        assert_eq!(row.q_deg.unwrap(), [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn radians_are_noticed_and_degrees_are_not() {
+        let mut r = RadianCheck::default();
+        r.add(&[0.1, -1.2, 0.5, 3.0, 0.0, -0.7]);
+        assert!(r.warning().unwrap().contains("radians"));
+        r.add(&[0.1, 45.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(r.warning().is_none());
+        let mut zeros = RadianCheck::default();
+        zeros.add(&[0.0; 6]);
+        assert!(zeros.warning().is_none());
+    }
+
+    #[test]
+    fn fk_and_cat_keep_every_row_in_place() {
+        let robot = crate::kinematics::RobotModel::irb120();
+        let kin = Kinematics::nominal(&robot, [0.0, 0.0, 17.8]);
+        let input = b"q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n1,x,3,4,5,6\n10,20,30,40,50,60\n";
+        let mut out = Vec::new();
+        let s = fk_csv(input, &kin, [0.0, 0.0, 17.8], &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 4, "{text}");
+        assert_eq!(s.rows_ok, 2);
+        assert_eq!(s.bad.len(), 1);
+        assert_eq!(s.bad[0].0, 3);
+        assert!(lines[2].ends_with("error: line 3: q2 = `x` is not a finite number"));
+        let q = [10.0f64, 20.0, 30.0, 40.0, 50.0, 60.0];
+        let p = kin.point(&deg_to_rad(&q));
+        let cols: Vec<f64> = lines[3]
+            .split(',')
+            .skip(6)
+            .take(3)
+            .map(|c| c.parse().unwrap())
+            .collect();
+        for k in 0..3 {
+            assert!((cols[k] - p[k]).abs() < 1e-6, "{cols:?} vs {p:?}");
+        }
+        let mut copy = Vec::new();
+        assert_eq!(cat_csv(input, &mut copy).unwrap(), 4);
+        assert_eq!(copy, input.to_vec());
+    }
+}

@@ -1,0 +1,427 @@
+//! The README's "real workflow" (steps 0–7) run as written, in a temporary folder outside
+//! the checkout, with the binary under test on the PATH as `abscomp`, checking each step's
+//! output files. When the README and the CLI drift apart, this test fails.
+//!
+//! The commands are read from the README's `sh` blocks, not copied here. Each line runs
+//! through `sh -c` in the working folder, with these stand-ins, and no others:
+//! - `cargo install --path .` is not run: the binary under test is on the PATH instead.
+//! - `export NAME="$PWD"` (run from the checkout) sets NAME to the checkout for later lines.
+//! - `mkdir -p ~/DIR && cd ~/DIR`: HOME is a temporary folder, so DIR is made inside it.
+//! - A server (`… &`, and step 6's `serve`) listens on port 0 instead of the README's port,
+//!   and later lines that name the README's address get the real one.
+//! - `nc -N HOST PORT < FILE` is done by the test: it sends the file, half-closes and reads
+//!   every reply (nc is not on every machine).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use abscomp::config::ParamFile;
+
+/// Longest wait for a server's `listening on` line or a reply.
+const PATIENCE: Duration = Duration::from_secs(60);
+
+/// The `sh` lines of the README section that starts with `heading`, in order.
+fn section_lines(readme: &str, heading: &str) -> Vec<String> {
+    let start = readme.find(heading).expect("the workflow section");
+    let rest = &readme[start + heading.len()..];
+    let end = rest.find("\n## ").unwrap_or(rest.len());
+    let mut lines = Vec::new();
+    let mut inside = false;
+    for line in rest[..end].lines() {
+        let t = line.trim();
+        if t.starts_with("```") {
+            inside = !inside && t == "```sh";
+            continue;
+        }
+        if inside && !t.is_empty() && !t.starts_with('#') {
+            lines.push(t.to_string());
+        }
+    }
+    lines
+}
+
+/// The value after `flag` in a command line.
+fn flag_value<'a>(line: &'a str, flag: &str) -> Option<&'a str> {
+    let mut words = line.split_whitespace();
+    while let Some(w) = words.next() {
+        if w == flag {
+            return words.next();
+        }
+    }
+    None
+}
+
+/// A server started from a README line, its stderr read by a thread.
+struct Server {
+    child: Child,
+    line: String,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Server {
+    fn wait_listening(&self) -> SocketAddr {
+        let deadline = Instant::now() + PATIENCE;
+        let mut seen = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    if let Some(rest) = l.split("listening on ").nth(1) {
+                        return rest.split_whitespace().next().unwrap().parse().unwrap();
+                    }
+                    seen.push(l);
+                }
+                Err(_) => panic!(
+                    "`{}` never logged `listening on`:\n{}",
+                    self.line,
+                    seen.join("\n")
+                ),
+            }
+        }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The data rows of a CSV file, split on commas, after checking its header.
+fn csv_rows(path: &Path, header: &str) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{} was not written: {e}", path.display()));
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(header), "{}", path.display());
+    lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+fn numbers(row: &[String], from: usize, n: usize) -> Vec<f64> {
+    row[from..from + n]
+        .iter()
+        .map(|c| c.parse().unwrap())
+        .collect()
+}
+
+struct Run {
+    checkout: PathBuf,
+    home: PathBuf,
+    bin: PathBuf,
+    cwd: PathBuf,
+    env: Vec<(String, String)>,
+    /// README address → the one really in use.
+    addrs: HashMap<String, String>,
+    servers: Vec<Server>,
+    /// stdout of each plain command, by line.
+    stdout: HashMap<String, String>,
+}
+
+impl Run {
+    fn command(&self, line: &str) -> Command {
+        let mut c = Command::new("sh");
+        c.arg("-c").arg(line).current_dir(&self.cwd);
+        let path = format!(
+            "{}:{}",
+            self.bin.display(),
+            std::env::var("PATH").unwrap_or_default()
+        );
+        c.env("PATH", path)
+            .env("HOME", &self.home)
+            .env("ABSCOMP_LOG", "info");
+        for (k, v) in &self.env {
+            c.env(k, v);
+        }
+        c
+    }
+
+    fn substitute(&self, line: &str) -> String {
+        let mut out = line.to_string();
+        for (from, to) in &self.addrs {
+            out = out.replace(from, to);
+        }
+        out
+    }
+
+    fn start_server(&mut self, line: &str) -> SocketAddr {
+        let readme_listen = flag_value(line, "--listen").map(str::to_string);
+        let own_port = match &readme_listen {
+            Some(a) => line.replace(&format!("--listen {a}"), "--listen 127.0.0.1:0"),
+            None => format!("{line} --listen 127.0.0.1:0"),
+        };
+        let run_line = self.substitute(&own_port);
+        let mut child = self
+            .command(&format!("exec {run_line}"))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = child.stderr.take().unwrap();
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for l in BufReader::new(stderr).lines() {
+                let Ok(l) = l else { break };
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        let server = Server {
+            child,
+            line: run_line,
+            lines: rx,
+        };
+        let addr = server.wait_listening();
+        if let Some(a) = readme_listen {
+            self.addrs.insert(a, addr.to_string());
+        }
+        self.servers.push(server);
+        addr
+    }
+
+    fn run_line(&mut self, line: &str) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            ["cargo", "install", "--path", "."] => {}
+            ["export", assignment] => {
+                let (name, value) = assignment.split_once('=').unwrap();
+                assert_eq!(value, "\"$PWD\"", "README line `{line}`");
+                self.env
+                    .push((name.to_string(), self.cwd.display().to_string()));
+            }
+            ["mkdir", "-p", dir, "&&", "cd", same] if dir == same => {
+                let rel = dir.strip_prefix("~/").expect("a folder in HOME");
+                self.cwd = self.home.join(rel);
+                std::fs::create_dir_all(&self.cwd).unwrap();
+            }
+            ["nc", "-N", host, port, "<", file] => {
+                let addr = self.substitute(&format!("{host}:{port}"));
+                let program = std::fs::read(self.cwd.join(file)).unwrap();
+                let mut s = TcpStream::connect(&addr).unwrap();
+                s.set_read_timeout(Some(PATIENCE)).unwrap();
+                s.write_all(&program).unwrap();
+                s.shutdown(std::net::Shutdown::Write).unwrap();
+                let mut replies = String::new();
+                s.read_to_string(&mut replies).unwrap();
+                let moves = program
+                    .split(|&b| b == b'\n')
+                    .filter(|l| String::from_utf8_lossy(l).contains("MoveAbsJ"))
+                    .count();
+                assert!(
+                    replies.contains(&format!("DONE {moves}")) && !replies.contains("ERR"),
+                    "`{line}`: replies {replies}"
+                );
+            }
+            [.., "&"] => {
+                self.start_server(line.trim_end_matches('&').trim());
+            }
+            ["abscomp", "serve", ..] => {
+                // Step 6: it starts and listens; the cell's controller is not there.
+                self.start_server(line);
+                let server = self.servers.pop().unwrap();
+                drop(server);
+            }
+            ["abscomp", ..] => {
+                let out = self.command(&self.substitute(line)).output().unwrap();
+                assert!(
+                    out.status.success(),
+                    "README line `{line}` failed ({}):\n{}",
+                    out.status,
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                self.stdout.insert(
+                    line.to_string(),
+                    String::from_utf8_lossy(&out.stdout).into_owned(),
+                );
+            }
+            _ => panic!("README line `{line}`: the workflow test does not know this command"),
+        }
+    }
+}
+
+#[test]
+fn the_readme_workflow_runs_as_written_from_a_scratch_folder() {
+    let checkout = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(checkout.join("README.md")).unwrap();
+    let lines = section_lines(&readme, "## The real workflow");
+    assert!(lines.len() >= 18, "the workflow's commands: {lines:?}");
+    let scratch = tempfile::tempdir().unwrap();
+    assert!(!scratch.path().starts_with(&checkout));
+    let bin = scratch.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_abscomp"), bin.join("abscomp")).unwrap();
+    let home = scratch.path().join("home");
+    std::fs::create_dir(&home).unwrap();
+    let mut run = Run {
+        checkout: checkout.clone(),
+        home,
+        bin,
+        cwd: checkout.clone(),
+        env: Vec::new(),
+        addrs: HashMap::new(),
+        servers: Vec::new(),
+        stdout: HashMap::new(),
+    };
+    for line in &lines {
+        run.run_line(line);
+    }
+    let cell = run.cwd.clone();
+    assert!(cell.starts_with(scratch.path()), "{}", cell.display());
+    assert!(!cell.starts_with(&run.checkout));
+    let f = |name: &str| cell.join(name);
+
+    // 1. Plans, and their RAPID modules.
+    for (csv, module, n) in [
+        ("poses.csv", "poses.mod", 30),
+        ("validation-poses.csv", "validation.mod", 30),
+        ("tool-rotation-poses.csv", "tool-rotation.mod", 6),
+    ] {
+        let rows = csv_rows(&f(csv), "q1,q2,q3,q4,q5,q6");
+        assert_eq!(rows.len(), n, "{csv}");
+        let text = std::fs::read_to_string(f(module)).unwrap();
+        assert_eq!(text.matches("MoveAbsJ").count(), n, "{module}");
+    }
+    for row in csv_rows(&f("tool-rotation-poses.csv"), "q1,q2,q3,q4,q5,q6") {
+        let q = numbers(&row, 0, 6);
+        assert!(
+            q.iter().enumerate().all(|(k, v)| k == 4 || *v == 0.0),
+            "{q:?}"
+        );
+    }
+
+    // 2. Measurements.
+    for (csv, n) in [
+        ("measurements.csv", 30),
+        ("validation.csv", 30),
+        ("tool-rotation.csv", 6),
+    ] {
+        assert_eq!(
+            csv_rows(&f(csv), "q1,q2,q3,q4,q5,q6,x,y,z").len(),
+            n,
+            "{csv}"
+        );
+    }
+
+    // 3. and 4. The tool offset printed is the prior the README types in step 4.
+    let tool_line = lines
+        .iter()
+        .find(|l| l.contains("tool-offset --measurements"))
+        .unwrap();
+    let printed = run.stdout[tool_line.as_str()]
+        .lines()
+        .find_map(|l| l.strip_prefix("--tool-mm "))
+        .expect("tool-offset prints --tool-mm")
+        .to_string();
+    let identify_line = lines
+        .iter()
+        .find(|l| l.starts_with("abscomp identify"))
+        .unwrap();
+    let typed = flag_value(identify_line, "--tool-mm").expect("step 4 gives --tool-mm");
+    let parse3 = |t: &str| -> Vec<f64> { t.split(',').map(|v| v.parse().unwrap()).collect() };
+    for (a, b) in parse3(&printed).iter().zip(parse3(typed)) {
+        assert!(
+            (a - b).abs() < 5e-5,
+            "step 3 prints {printed}, step 4 types {typed}"
+        );
+    }
+    assert!(
+        readme.contains(&format!("It prints `--tool-mm {printed}`")),
+        "the README quotes step 3's output as `--tool-mm {printed}`"
+    );
+    let params = ParamFile::load(&f("params.toml")).unwrap();
+    assert!((params.tool_mm[2] - parse3(typed)[2]).abs() < 0.05);
+    assert!(std::fs::read_to_string(f("identify.svg"))
+        .unwrap()
+        .contains("<svg"));
+
+    // 4. The report's rank and its inseparable groups are the README's.
+    let report = &run.stdout[identify_line.as_str()];
+    let bullet = readme
+        .lines()
+        .skip_while(|l| !l.starts_with("- **rank, condition number"))
+        .take_while(|l| !l.starts_with("- **noise"))
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ");
+    let quoted: Vec<&str> = bullet.split('`').skip(1).step_by(2).collect();
+    let rank = quoted.iter().find(|q| q.starts_with("rank ")).unwrap();
+    assert!(
+        report.contains(rank),
+        "the report does not say `{rank}`:\n{report}"
+    );
+    let mut readme_groups: Vec<&str> = quoted
+        .iter()
+        .copied()
+        .filter(|q| !q.starts_with("rank ") && !q.starts_with("--"))
+        .collect();
+    let mut report_groups: Vec<&str> = report
+        .lines()
+        .skip_while(|l| !l.contains("not separable"))
+        .skip(1)
+        .take_while(|l| l.starts_with("    "))
+        .map(str::trim)
+        .collect();
+    readme_groups.sort_unstable();
+    report_groups.sort_unstable();
+    assert_eq!(
+        readme_groups, report_groups,
+        "README and report name other groups"
+    );
+
+    // 5. Offline checks.
+    let compensated = csv_rows(
+        &f("compensated.csv"),
+        "q1,q2,q3,q4,q5,q6,residual_mm,orientation_residual_rad,max_correction_deg,singular,status",
+    );
+    assert_eq!(compensated.len(), 30);
+    assert!(compensated.iter().all(|r| r.last().unwrap() == "ok"));
+    let nominal_header = "q1,q2,q3,q4,q5,q6,x,y,z,qw,qx,qy,qz,flange_x,flange_y,flange_z,status";
+    assert_eq!(csv_rows(&f("nominal-points.csv"), nominal_header).len(), 30);
+    let original = std::fs::read_to_string(f("validation.mod")).unwrap();
+    let rewritten = std::fs::read_to_string(f("validation.compensated.mod")).unwrap();
+    assert_ne!(original, rewritten);
+    assert_eq!(rewritten.matches("MoveAbsJ").count(), 30);
+    let changes = std::fs::read_to_string(f("changes.csv")).unwrap();
+    assert_eq!(
+        changes
+            .lines()
+            .filter(|l| l.starts_with("rewritten,"))
+            .count(),
+        30
+    );
+
+    // 6. The daemon's audit log lands in the working folder.
+    assert!(
+        f("abscomp-audit.jsonl").is_file(),
+        "no audit log in {}",
+        cell.display()
+    );
+
+    // 7. Through the daemon, the robot of step 2 reaches the nominal points.
+    let moves = csv_rows(&f("moves.csv"), "n,q1,q2,q3,q4,q5,q6,x,y,z");
+    let nominal = csv_rows(&f("validation-nominal.csv"), nominal_header);
+    assert_eq!(moves.len(), 30);
+    assert_eq!(nominal.len(), 30);
+    let mut worst_mm: f64 = 0.0;
+    for (m, n) in moves.iter().zip(&nominal) {
+        let p = numbers(m, 7, 3);
+        let q = numbers(n, 6, 3);
+        let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+        worst_mm = worst_mm.max(d);
+    }
+    assert!(
+        worst_mm < 0.05,
+        "validation through the daemon: worst {worst_mm} mm"
+    );
+    drop(run);
+}
