@@ -241,7 +241,8 @@ pub fn parse_number(text: &[u8]) -> Option<f64> {
 }
 
 /// Appends `x` with exactly `decimals` decimals (at most 9), as `{:.N}` prints it but for
-/// the last digit of a value that lies on a rounding tie after scaling.
+/// the last digit of a value that lies on a rounding tie after scaling (within half a unit
+/// of the last decimal either way).
 pub fn push_fixed(out: &mut Vec<u8>, x: f64, decimals: usize) {
     const POW10: [u64; 10] = [
         1,
@@ -263,7 +264,8 @@ pub fn push_fixed(out: &mut Vec<u8>, x: f64, decimals: usize) {
         return;
     }
     let scaled = scaled as u64;
-    if x < 0.0 && scaled != 0 {
+    // As `{:.N}` does: a negative value keeps its sign even when it rounds to zero.
+    if x.is_sign_negative() {
         out.push(b'-');
     }
     let mut buf = itoa::Buffer::new();

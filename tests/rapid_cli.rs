@@ -121,7 +121,7 @@ fn pipes_stdin_to_stdout() {
 }
 
 #[test]
-fn an_error_exits_non_zero_and_writes_no_output_file() {
+fn an_error_exits_non_zero_writes_the_report_and_leaves_no_output_file() {
     let dir = tempfile::tempdir().unwrap();
     let p = params(dir.path());
     let input = dir.path().join("bad.mod");
@@ -146,14 +146,21 @@ fn an_error_exits_non_zero_and_writes_no_output_file() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("line 3, column 14"), "{stderr}");
     assert!(stderr.contains("undeclared_name"), "{stderr}");
-    assert_eq!(std::fs::read(&out).unwrap(), b"previous contents");
-    assert!(!report.exists());
+    // The earlier run's output is removed (it must not pass for this run's), and the
+    // report names the problem.
+    assert!(!out.exists(), "{stderr}");
+    assert!(stderr.contains("removed"), "{stderr}");
+    let text = std::fs::read_to_string(&report).unwrap();
+    assert!(
+        text.lines().nth(1).unwrap().starts_with("error,3,14,"),
+        "{text}"
+    );
     let left: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
-    assert_eq!(left.len(), 3, "temporary file left: {left:?}");
-    // On stdout too: nothing of the program.
+    assert_eq!(left.len(), 3, "temporary file left: {left:?}"); // params, program, report
+                                                                // On stdout too: nothing of the program.
     let o = abscomp(&["rewrite", "--params", s(&p)], Some(UNDECLARED));
     assert!(!o.status.success());
     assert!(o.stdout.is_empty());
@@ -185,7 +192,7 @@ fn warn_passes_findings_through_and_reports_them() {
         "{stderr}"
     );
     assert!(
-        stderr.contains("1 statements, 0 targets rewritten, 1 findings"),
+        stderr.contains("1 statement, 0 targets rewritten, 1 finding"),
         "{stderr}"
     );
     let text = std::fs::read_to_string(&report).unwrap();
