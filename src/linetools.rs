@@ -208,32 +208,25 @@ pub fn parse_number(text: &[u8]) -> Option<f64> {
         _ => (false, text),
     };
     let mut mantissa: u64 = 0;
-    let mut n_digits = 0usize;
-    let mut decimals: Option<usize> = None;
-    let mut plain = !digits.is_empty();
-    for &b in digits {
-        match b {
-            b'0'..=b'9' => {
-                mantissa = mantissa * 10 + u64::from(b - b'0');
-                n_digits += 1;
-                if let Some(d) = decimals.as_mut() {
-                    *d += 1;
-                }
-            }
-            b'.' if decimals.is_none() => decimals = Some(0),
-            _ => {
-                plain = false;
-                break;
-            }
-        }
-        if n_digits > 15 {
-            plain = false;
-            break;
+    let mut i = 0;
+    while let Some(&b) = digits.get(i).filter(|b| b.is_ascii_digit()) {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+        i += 1;
+    }
+    let int_digits = i;
+    let mut frac_digits = 0;
+    if digits.get(i) == Some(&b'.') {
+        i += 1;
+        while let Some(&b) = digits.get(i).filter(|b| b.is_ascii_digit()) {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(b - b'0'));
+            i += 1;
+            frac_digits += 1;
         }
     }
-    if plain && n_digits > 0 {
+    let n_digits = int_digits + frac_digits;
+    if i == digits.len() && n_digits > 0 && n_digits <= 15 {
         // Both operands are exact, so the one division is correctly rounded.
-        let v = mantissa as f64 / POW10[decimals.unwrap_or(0)];
+        let v = mantissa as f64 / POW10[frac_digits];
         return Some(if neg { -v } else { v });
     }
     let v: f64 = std::str::from_utf8(text).ok()?.parse().ok()?;
@@ -244,37 +237,32 @@ pub fn parse_number(text: &[u8]) -> Option<f64> {
 /// the last digit of a value that lies on a rounding tie after scaling (within half a unit
 /// of the last decimal either way).
 pub fn push_fixed(out: &mut Vec<u8>, x: f64, decimals: usize) {
-    const POW10: [u64; 10] = [
-        1,
-        10,
-        100,
-        1_000,
-        10_000,
-        100_000,
-        1_000_000,
-        10_000_000,
-        100_000_000,
-        1_000_000_000,
-    ];
+    /// Powers of ten that are exact in an f64.
+    const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
     let d = decimals.min(9);
-    let scale = POW10[d];
-    let scaled = (x.abs() * scale as f64).round();
-    if !x.is_finite() || scaled >= 9.0e15 {
+    // Round half up by truncation after adding 0.5 (no libm call).
+    let scaled = x.abs() * POW10[d] + 0.5;
+    if !scaled.is_finite() || scaled >= 9.0e15 {
         let _ = write!(out, "{x:.d$}");
         return;
     }
-    let scaled = scaled as u64;
     // As `{:.N}` does: a negative value keeps its sign even when it rounds to zero.
     if x.is_sign_negative() {
         out.push(b'-');
     }
     let mut buf = itoa::Buffer::new();
-    out.extend_from_slice(buf.format(scaled / scale).as_bytes());
-    if d > 0 {
-        out.push(b'.');
-        let frac = buf.format(scaled % scale).as_bytes();
-        out.extend(std::iter::repeat_n(b'0', d - frac.len()));
-        out.extend_from_slice(frac);
+    let digits = buf.format(scaled as u64).as_bytes();
+    if digits.len() > d {
+        let (int, frac) = digits.split_at(digits.len() - d);
+        out.extend_from_slice(int);
+        if d > 0 {
+            out.push(b'.');
+            out.extend_from_slice(frac);
+        }
+    } else {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', d - digits.len()));
+        out.extend_from_slice(digits);
     }
 }
 

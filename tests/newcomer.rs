@@ -182,6 +182,14 @@ fn a_failed_rewrite_lists_every_problem_reports_them_and_removes_the_old_output(
     let errors: Vec<&str> = report.lines().filter(|l| l.starts_with("error,")).collect();
     assert_eq!(errors.len(), 3, "{report}");
     assert!(errors[0].starts_with("error,5,"), "{report}");
+    // Any failure, a bad parameter file too, removes an earlier output.
+    let old = write(d, "bad.compensated.mod", b"an earlier run's output\n");
+    let o = abscomp(
+        &["rewrite", "--params", "missing.toml", &program, "-o", &old],
+        d,
+    );
+    assert!(stderr(&o).contains("removed"), "{}", stderr(&o));
+    assert!(!Path::new(&old).exists());
     // -o naming the input is refused before anything is touched.
     let o = abscomp(&["rewrite", "--params", &p, &program, "-o", &program], d);
     assert!(

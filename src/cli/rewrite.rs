@@ -144,8 +144,39 @@ enum Sink {
     File(AtomicFile),
 }
 
-/// Rewrites the program; prints a one-line summary on stderr.
+/// Rewrites the program; prints a one-line summary on stderr. On any failure an `-o` file
+/// from an earlier run is removed (unless it is the input), so that the file named by `-o`
+/// is always this run's result or absent.
 pub fn run(args: Args) -> Result<ExitCode> {
+    if let (Some(i), Some(o)) = (real_path(&args.input), real_path(&args.output)) {
+        if let (Ok(a), Ok(b)) = (i.canonicalize(), o.canonicalize()) {
+            anyhow::ensure!(
+                a != b,
+                "-o {} is the input program: write the rewritten program to another file",
+                o.display()
+            );
+        }
+    }
+    rewrite(&args).map_err(|e| match real_path(&args.output).filter(|o| o.exists()) {
+        None => e,
+        Some(o) => {
+            let note = match std::fs::remove_file(o) {
+                Ok(()) => format!(
+                    "removed {} from an earlier run, so it cannot be taken for this one's",
+                    o.display()
+                ),
+                Err(re) => format!(
+                    "{} is from an earlier run and could not be removed ({re}): do not use it",
+                    o.display()
+                ),
+            };
+            anyhow::anyhow!("{}\n  {note}", super::error_chain(&e))
+        }
+    })
+}
+
+/// [`run`] but for the removal of an earlier output.
+fn rewrite(args: &Args) -> Result<ExitCode> {
     let comp = load_compensator(
         &args.params,
         args.robot.as_deref(),
@@ -160,15 +191,6 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let in_name = real_path(&args.input)
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "<stdin>".to_string());
-    if let (Some(i), Some(o)) = (real_path(&args.input), real_path(&args.output)) {
-        if let (Ok(a), Ok(b)) = (i.canonicalize(), o.canonicalize()) {
-            anyhow::ensure!(
-                a != b,
-                "-o {} is the input program: write the rewritten program to another file",
-                o.display()
-            );
-        }
-    }
     let mut input: Box<dyn Read> = match real_path(&args.input) {
         Some(p) => Box::new(File::open(p).with_context(|| format!("cannot read {}", p.display()))?),
         None => Box::new(std::io::stdin().lock()),
@@ -210,7 +232,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .read_to_end(&mut seen)
             .with_context(|| format!("reading {in_name}"))?;
         drop(sink);
-        return Err(fail(&args, &in_name, first, &seen, &comp, &all_events));
+        return Err(fail(args, &in_name, first, &seen, &comp, &all_events));
     }
     drain(&mut sink, &mut out, &mut events, &mut all_events)?;
     if let Some(p) = &args.report {
@@ -321,7 +343,7 @@ fn all_problems(
     (problems, stopped_at)
 }
 
-/// The failure: lists every problem, writes the report, removes an older `-o` file.
+/// The failure: lists every problem and writes the report.
 fn fail(
     args: &Args,
     in_name: &str,
@@ -348,24 +370,6 @@ fn fail(
         match write_report(p, events, &problems) {
             Ok(()) => text += &format!("\n  report written to {}", p.display()),
             Err(e) => text += &format!("\n  the report could not be written: {e:#}"),
-        }
-    }
-    if let Some(o) = real_path(&args.output) {
-        if o.exists() {
-            match std::fs::remove_file(o) {
-                Ok(()) => {
-                    text += &format!(
-                        "\n  removed {} from an earlier run, so it cannot be taken for this one's",
-                        o.display()
-                    )
-                }
-                Err(e) => {
-                    text += &format!(
-                    "\n  {} is from an earlier run and could not be removed ({e}): do not use it",
-                    o.display()
-                )
-                }
-            }
         }
     }
     anyhow::anyhow!(text)
