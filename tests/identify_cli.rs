@@ -327,3 +327,30 @@ fn plan_can_maximise_o4() {
     let note = String::from_utf8(out.stderr).unwrap();
     assert!(note.starts_with("O4 of the 20 planned poses"), "{note}");
 }
+
+/// `abscomp tool-offset … | head -1`: a stdout closed early is a clean exit, not a panic.
+#[test]
+fn a_closed_stdout_is_a_clean_exit() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    write(
+        dir.path(),
+        "circle.csv",
+        "q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,391.15,0.92,633.09\n0,0,0,0,90,0,301.70,0.68,542.92\n",
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_abscomp"))
+        .current_dir(dir.path())
+        .args(["tool-offset", "--measurements", "circle.csv"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the tool writes: every write then fails with EPIPE.
+    drop(child.stdout.take());
+    let status = child.wait().unwrap();
+    let mut stderr = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(status.success(), "{status}: {stderr}");
+}

@@ -54,7 +54,7 @@ pub fn run_cli(args: Args) -> Result<ExitCode> {
         .build()
         .context("starting the async runtime")?;
     let report = runtime.block_on(run(&opts))?;
-    print!("{}", report.text);
+    super::io::out(&report.text)?;
     Ok(if report.passed {
         ExitCode::SUCCESS
     } else {

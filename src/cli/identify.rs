@@ -214,9 +214,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         ),
         None => None,
     };
-    print!("{}", report::text(&id, validation.as_ref()));
+    super::io::out(&report::text(&id, validation.as_ref()))?;
     if let Some(h) = &held_out {
-        print!("{}", report::holdout_text(h, id.kind, id.drift.warning));
+        super::io::out(&report::holdout_text(h, id.kind, id.drift.warning))?;
     }
     if let Some(plot) = &args.plot {
         let (title, before, after) = match &validation {
@@ -232,7 +232,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             ),
         };
         write_atomic(plot, report::svg(title, before, after).as_bytes())?;
-        println!("plot written to {}", plot.display());
+        super::io::out(&format!("plot written to {}\n", plot.display()))?;
     }
     let provenance = Provenance {
         input_file: Some(args.measurements.display().to_string()),
@@ -244,6 +244,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         h.record(meta);
     }
     write_param_file(&args.output, &params)?;
-    println!("parameter file written to {}", args.output.display());
+    super::io::out(&format!(
+        "parameter file written to {}\n",
+        args.output.display()
+    ))?;
     Ok(ExitCode::SUCCESS)
 }

@@ -107,6 +107,16 @@ pub fn read_joint_rows(bytes: &[u8], tool: &str) -> Result<Vec<JointRow>> {
         .collect())
 }
 
+/// Writes `text` to stdout; a closed stdout (`abscomp … | head`) is an error that
+/// [`is_broken_pipe`] recognises, not a panic as `print!` would make it.
+pub fn out(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes())?;
+    o.flush()?;
+    Ok(())
+}
+
 /// Whether an error is a closed stdout (`abscomp … | head`), which is a clean exit.
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {

@@ -42,8 +42,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let robot = load_robot(args.robot.as_deref())?;
     let (set, _) = read_measurements(&args.measurements, &robot)?;
     let t = tool_offset(&robot, &set, args.xy_mm).context("tool offset")?;
-    println!(
-        "tool offset: [{:.4}, {:.4}, {:.4}] mm from {} points ({})",
+    super::io::out(&format!(
+        "tool offset: [{:.4}, {:.4}, {:.4}] mm from {} points ({})\n",
         t.tool_mm[0],
         t.tool_mm[1],
         t.tool_mm[2],
@@ -56,12 +56,17 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 t.circle_rms_mm.unwrap_or(f64::NAN)
             )
         }
-    );
-    println!("radius about the z5 axis: {:.4} mm", t.radius_mm);
-    println!("(the z found is the tool's z plus Δd_6: a joint-5 rotation cannot tell them apart)");
-    println!(
-        "--tool-mm {:.4},{:.4},{:.4}",
+    ))?;
+    super::io::out(&format!(
+        "radius about the z5 axis: {:.4} mm\n",
+        t.radius_mm
+    ))?;
+    super::io::out(
+        "(the z found is the tool's z plus Δd_6: a joint-5 rotation cannot tell them apart)\n",
+    )?;
+    super::io::out(&format!(
+        "--tool-mm {:.4},{:.4},{:.4}\n",
         t.tool_mm[0], t.tool_mm[1], t.tool_mm[2]
-    );
+    ))?;
     Ok(ExitCode::SUCCESS)
 }
