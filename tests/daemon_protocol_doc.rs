@@ -63,6 +63,7 @@ fn every_controller_reply_of_the_mock_and_the_module_is_specified() {
     let s4 = section(&doc, "## 4. Controller");
     for form in [
         "\"ACK\" SP n SP line LF",
+        "\"OK\" SP k SP line SP name LF",
         "\"ERR\" SP line SP code \":\" SP detail LF",
         "\"DONE\" SP n LF",
     ] {
@@ -75,6 +76,19 @@ fn every_controller_reply_of_the_mock_and_the_module_is_specified() {
     for c in &mock_codes {
         assert!(s4.contains(&format!("\"{c}\"")), "`{c}` not in the grammar");
         assert!(s4.contains(&format!("| `{c}` |")), "`{c}` not in the table");
+    }
+
+    // Every instruction the mock executes is in the grammar of `OK` and in §3.3.
+    let s33 = section(&doc, "### 3.3 What the controller side executes");
+    for name in abscomp::mock::subset::EXECUTED {
+        assert!(
+            s4.contains(&format!(" {name},")) || s4.contains(&format!(" {name}\n")),
+            "{name} not in §4"
+        );
+        assert!(
+            s33.contains(&format!("`{name} ")) || s33.contains(&format!("`{name};")),
+            "{name} not in §3.3"
+        );
     }
 
     // The module: one place sends (abs_send), with these three line forms, and its error
@@ -101,6 +115,12 @@ fn every_controller_reply_of_the_mock_and_the_module_is_specified() {
     );
     let mut codes = first_arguments(&m, "abs_fail");
     codes.extend(first_arguments(&m, "abs_bad"));
+    // The module does not yet execute the I/O subset: it cannot send these three.
+    let not_yet: BTreeSet<String> = ["argument", "signal", "wait-timeout"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let mock_codes: BTreeSet<String> = mock_codes.difference(&not_yet).cloned().collect();
     assert_eq!(codes, mock_codes, "module and mock error codes differ");
 }
 

@@ -176,7 +176,11 @@ fn an_unsupported_statement_halts_execution_but_the_stream_is_read_to_its_end() 
     let program = format!("{}IF di1 = 1\n  Stop;\n{}", moves(2), moves(3));
     let replies = send(mock.addr, program.as_bytes());
     // `IF di1 = 1` holds no `;`: a control line of its own, refused on its line.
-    assert_eq!(replies, "ACK 1 1\nACK 2 2\nERR 3 unsupported: IF\nDONE 2\n");
+    assert_eq!(
+        replies,
+        "ACK 1 1\nACK 2 2\nERR 3 unsupported: IF: control flow is not executed; flatten the \
+         program first (e.g. the OLP's inline-subprograms option)\nDONE 2\n"
+    );
     assert_eq!(ledger(&ledger_path).len(), 2);
     assert_eq!(mock.closed_connections(1)[0].bytes, program.len() as u64);
 }

@@ -8,6 +8,7 @@ use tokio::net::{TcpListener, TcpSocket};
 use tokio::signal::unix::{signal, SignalKind};
 use tokio_util::sync::CancellationToken;
 
+use abscomp::mock::signals::Signals;
 use abscomp::mock::{run as run_mock, MockConfig};
 
 use super::io::{load_params, load_robot};
@@ -43,6 +44,18 @@ pub struct Args {
     /// Append every byte received to this file.
     #[arg(long)]
     capture: Option<PathBuf>,
+    /// Events CSV: one row per executed instruction that is not a move (settings, waits,
+    /// I/O, messages), `n,time_s,after_move,line,statement,arguments`, flushed per row.
+    #[arg(long)]
+    events: Option<PathBuf>,
+    /// The simulated signals, CSV `name,value[,type]` (type DI by default, or DO, AI, AO,
+    /// GI, GO); a signal not listed does not exist (`ERR … signal`).
+    #[arg(long)]
+    inputs: Option<PathBuf>,
+    /// Factor on every wait (`WaitTime`, `\MaxTime`): 1 real time, 0.01 a hundred times
+    /// faster, 0 no wait at all.
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
     /// Robot file (TOML); default the built-in ABB IRB 120.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -60,6 +73,15 @@ pub fn run(args: Args) -> Result<ExitCode> {
         args.fail_after != Some(0),
         "--fail-after must be at least 1"
     );
+    anyhow::ensure!(
+        args.time_scale.is_finite() && args.time_scale >= 0.0,
+        "--time-scale must be a non-negative number, got {}",
+        args.time_scale
+    );
+    let signals = match &args.inputs {
+        Some(p) => Signals::load(p).with_context(|| format!("--inputs {}", p.display()))?,
+        None => Signals::new(),
+    };
     let config = MockConfig {
         truth: load_params(&args.truth)?,
         robot: load_robot(args.robot.as_deref())?,
@@ -69,6 +91,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
         ack_delay: Duration::from_millis(args.ack_delay_ms),
         record: args.record,
         capture: args.capture,
+        events: args.events,
+        signals,
+        time_scale: args.time_scale,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

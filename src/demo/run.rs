@@ -165,6 +165,9 @@ async fn start_mock(
         ack_delay: Duration::ZERO,
         record: Some(record.to_path_buf()),
         capture: None,
+        events: None,
+        signals: Default::default(),
+        time_scale: 1.0,
     };
     let token = shutdown.clone();
     tokio::spawn(async move {

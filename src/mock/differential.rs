@@ -143,6 +143,7 @@ pub fn execute(
                 moves_deg.push(q_deg);
             }
             Action::Error { .. } => controller_error = true,
+            Action::Wait { .. } | Action::Executed { .. } => {}
         }
     }
     Ok((moves_deg, controller_error))
@@ -272,7 +273,7 @@ mod tests {
             .iter()
             .filter_map(|a| match a {
                 Action::Move { q_deg, .. } => Some(*q_deg),
-                Action::Error { .. } => None,
+                _ => None,
             })
             .collect();
         assert_eq!(

@@ -13,8 +13,11 @@
 //! - a `jointtarget` declaration with a literal value is kept in a table; other
 //!   declarations are skipped;
 //! - `MoveAbsJ` with an inline target, or a name from the table, is executed;
-//! - anything else, and any target it cannot resolve, is an error: the interpreter then
-//!   halts and executes nothing more on this connection;
+//! - the settings, waits, I/O and messages of [`super::subset`] are executed (the waits are
+//!   [`Action::Wait`]s the server performs; nothing here sleeps);
+//! - anything else (control flow, routine calls, assignments, interrupts, other motion
+//!   instructions), and any target or argument it cannot resolve, is an error: the
+//!   interpreter then halts and executes nothing more on this connection;
 //! - an unterminated statement at the end of the stream is dropped, never executed.
 //!
 //! Input is bytes in any split; lines end at `\n` (a `\r` before it is ignored).
@@ -49,11 +52,19 @@ pub enum ErrCode {
     TableFull,
     /// The controller failed to execute the move (the RAPID module's error handler).
     Motion,
+    /// An instruction's argument the controller side cannot use: not a literal, out of
+    /// range, or an optional argument it does not execute.
+    Argument,
+    /// An I/O statement names a signal the controller does not have, or one of the wrong
+    /// type.
+    Signal,
+    /// `WaitDI` / `WaitDO` ran out of its `\MaxTime` (the mock: or can never be met).
+    WaitTimeout,
 }
 
 impl ErrCode {
     /// Every code, for documentation checks.
-    pub const ALL: [ErrCode; 9] = [
+    pub const ALL: [ErrCode; 12] = [
         ErrCode::Unsupported,
         ErrCode::UnknownTarget,
         ErrCode::NoValue,
@@ -63,6 +74,9 @@ impl ErrCode {
         ErrCode::TooLong,
         ErrCode::TableFull,
         ErrCode::Motion,
+        ErrCode::Argument,
+        ErrCode::Signal,
+        ErrCode::WaitTimeout,
     ];
 
     /// The word on the wire.
@@ -77,12 +91,15 @@ impl ErrCode {
             ErrCode::TooLong => "too-long",
             ErrCode::TableFull => "table-full",
             ErrCode::Motion => "motion",
+            ErrCode::Argument => "argument",
+            ErrCode::Signal => "signal",
+            ErrCode::WaitTimeout => "wait-timeout",
         }
     }
 }
 
-/// A statement that cannot be executed: the code and a detail for the person.
-type Fault = (ErrCode, String);
+use super::signals::Signals;
+use super::subset::{self, Controller, Fault, Outcome};
 
 /// What the interpreter asks the controller to do.
 #[derive(Clone, Debug, PartialEq)]
@@ -95,6 +112,25 @@ pub enum Action {
         line: u64,
         /// The joint values as received, degrees.
         q_deg: [f64; 6],
+    },
+    /// The controller waits before the next action: a `WaitTime`, or a `WaitDI` /
+    /// `WaitDO` running out of its `\MaxTime` (an `Error` follows).
+    Wait {
+        /// 1-based line of the statement's `;`.
+        line: u64,
+        /// How long, nominal seconds (the mock may scale it).
+        duration_s: f64,
+    },
+    /// An instruction other than a move was executed (settings, waits, I/O, messages).
+    Executed {
+        /// 1-based count of such instructions on this connection.
+        k: u64,
+        /// 1-based line of the statement's `;`.
+        line: u64,
+        /// The instruction, as RAPID spells it (`WaitTime`).
+        statement: &'static str,
+        /// Its arguments, as read (`do1, 1`, `"Part done" \Num:=3`).
+        arguments: String,
     },
     /// The statement ending on `line` cannot be executed; the interpreter has halted.
     Error {
@@ -119,11 +155,11 @@ enum Declared {
 }
 
 #[derive(Clone, Debug, PartialEq)]
-enum Token {
+pub(crate) enum Token {
     /// Identifier, keyword or number text.
     Word(String),
-    /// A string literal (its content does not matter here).
-    Str,
+    /// A string literal: its content, `""` read as one quote.
+    Str(String),
     /// `:=`.
     Assign,
     /// Any other single character.
@@ -151,11 +187,20 @@ pub struct Interpreter {
     halted: bool,
     /// Moves executed.
     moves: u64,
+    /// Other instructions executed.
+    executed: u64,
+    /// Signals and settings.
+    controller: Controller,
 }
 
 impl Interpreter {
     /// An interpreter for a robot with these joint limits (degrees).
     pub fn new(limits_deg: [(f64, f64); 6]) -> Interpreter {
+        Interpreter::with_signals(limits_deg, Signals::new())
+    }
+
+    /// An interpreter with these joint limits (degrees) and simulated signals.
+    pub fn with_signals(limits_deg: [(f64, f64); 6], signals: Signals) -> Interpreter {
         Interpreter {
             limits_deg,
             table: HashMap::new(),
@@ -166,7 +211,22 @@ impl Interpreter {
             seen_content: false,
             halted: false,
             moves: 0,
+            executed: 0,
+            controller: Controller {
+                signals,
+                ..Controller::default()
+            },
         }
+    }
+
+    /// Instructions other than moves executed so far.
+    pub fn executed(&self) -> u64 {
+        self.executed
+    }
+
+    /// The signals, settings and messages as the program left them so far.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
     }
 
     /// Moves executed so far.
@@ -261,6 +321,7 @@ impl Interpreter {
                 b'"' => {
                     i += 1;
                     let mut closed = false;
+                    let mut content = Vec::new();
                     while i < text.len() {
                         if text[i] == b'"' {
                             if text.get(i + 1) == Some(&b'"') {
@@ -270,6 +331,7 @@ impl Interpreter {
                                 break;
                             }
                         }
+                        content.push(text[i]);
                         i += 1;
                     }
                     if !closed {
@@ -283,7 +345,8 @@ impl Interpreter {
                         );
                         return;
                     }
-                    self.tokens.push(Token::Str);
+                    self.tokens
+                        .push(Token::Str(String::from_utf8_lossy(&content).into_owned()));
                     i += 1;
                 }
                 b';' => {
@@ -350,7 +413,7 @@ impl Interpreter {
         if began_empty && !ended {
             if let Some(Token::Word(w)) = self.tokens.first() {
                 if is_control_head(w) {
-                    let detail = w.clone();
+                    let detail = refusal(w, Refused::ControlFlow);
                     self.fail(self.line, (ErrCode::Unsupported, detail), actions);
                 }
             }
@@ -371,7 +434,16 @@ impl Interpreter {
                 self.declaration(&t[1..]).map(|()| None)
             }
             Some(Token::Word(w)) if eq(w, "MOVEABSJ") => self.move_target(&t[1..]).map(Some),
-            Some(Token::Word(w)) => Err((ErrCode::Unsupported, w.clone())),
+            Some(Token::Word(w)) => match subset::executed_name(w) {
+                Some(name) => {
+                    let outcome = subset::execute(name, &t[1..], &mut self.controller);
+                    return self.instruction(line, name, &t[1..], outcome, actions);
+                }
+                None => Err((ErrCode::Unsupported, refusal(w, classify_refused(w, t)))),
+            },
+            Some(Token::Punct(b'%')) => {
+                Err((ErrCode::Unsupported, refusal("%", Refused::LateBinding)))
+            }
             _ => Err((ErrCode::Unsupported, "a statement without a keyword".into())),
         };
         match result {
@@ -383,6 +455,42 @@ impl Interpreter {
                     line,
                     q_deg,
                 });
+            }
+            Err(fault) => self.fail(line, fault, actions),
+        }
+    }
+
+    /// The outcome of an executed instruction: a wait, then done or an error.
+    fn instruction(
+        &mut self,
+        line: u64,
+        statement: &'static str,
+        args: &[Token],
+        outcome: Result<Outcome, Fault>,
+        actions: &mut Vec<Action>,
+    ) {
+        let wait = |wait_s: f64, actions: &mut Vec<Action>| {
+            if wait_s > 0.0 {
+                actions.push(Action::Wait {
+                    line,
+                    duration_s: wait_s,
+                });
+            }
+        };
+        match outcome {
+            Ok(Outcome::Done { wait_s, .. }) => {
+                wait(wait_s, actions);
+                self.executed += 1;
+                actions.push(Action::Executed {
+                    k: self.executed,
+                    line,
+                    statement,
+                    arguments: render(args),
+                });
+            }
+            Ok(Outcome::TimedOut { wait_s, fault }) => {
+                wait(wait_s, actions);
+                self.fail(line, fault, actions);
             }
             Err(fault) => self.fail(line, fault, actions),
         }
@@ -529,6 +637,141 @@ fn parse_jointtarget(t: &[Token]) -> Result<([f64; 6], usize), String> {
     }
     expect(&mut i, b']')?;
     Ok((rax, i))
+}
+
+/// Why a statement is not executed, for the detail of its `ERR … unsupported`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Refused {
+    /// `IF`, `WHILE`, `FOR`, `TEST`, their ends, `GOTO`, `RETURN`, …
+    ControlFlow,
+    /// `name := value;`.
+    Assignment,
+    /// `CONNECT`, `ISignalDI`, `IDelete`, … and `TRAP` routines.
+    Interrupt,
+    /// A motion instruction other than `MoveAbsJ`.
+    Motion,
+    /// `%"proc"%;`.
+    LateBinding,
+    /// `name;` or `name args;`: a routine call or an instruction the controller side
+    /// does not run.
+    Call,
+}
+
+/// Words that change the flow of a program.
+const FLOW_WORDS: &[&str] = &[
+    "IF",
+    "ELSEIF",
+    "ELSE",
+    "ENDIF",
+    "WHILE",
+    "ENDWHILE",
+    "FOR",
+    "ENDFOR",
+    "TEST",
+    "CASE",
+    "DEFAULT",
+    "ENDTEST",
+    "GOTO",
+    "RETURN",
+    "EXIT",
+    "EXITCYCLE",
+    "RAISE",
+    "RETRY",
+    "TRYNEXT",
+    "STOP",
+    "BREAK",
+    "CALLBYVAR",
+];
+
+/// Interrupt instructions (RAPID's `I…` family and `CONNECT`).
+const INTERRUPT_WORDS: &[&str] = &[
+    "CONNECT",
+    "IDELETE",
+    "ISIGNALDI",
+    "ISIGNALDO",
+    "ISIGNALAI",
+    "ISIGNALAO",
+    "ISIGNALGI",
+    "ISIGNALGO",
+    "ITIMER",
+    "ISLEEP",
+    "IWATCH",
+    "IENABLE",
+    "IDISABLE",
+    "IPERS",
+    "IERROR",
+];
+
+/// What kind of statement, not executed, begins with `w` (its tokens `t`).
+fn classify_refused(w: &str, t: &[Token]) -> Refused {
+    let upper = w.to_ascii_uppercase();
+    if FLOW_WORDS.contains(&upper.as_str()) {
+        Refused::ControlFlow
+    } else if INTERRUPT_WORDS.contains(&upper.as_str()) {
+        Refused::Interrupt
+    } else if ["MOVE", "SEARCH", "TRIGG", "ARC", "SPOT", "PAINT", "DISP"]
+        .iter()
+        .any(|p| upper.starts_with(p))
+    {
+        Refused::Motion
+    } else if t
+        .iter()
+        .find(|x| matches!(x, Token::Assign | Token::Punct(b',' | b'\\')))
+        .is_some_and(|x| *x == Token::Assign)
+    {
+        Refused::Assignment
+    } else {
+        Refused::Call
+    }
+}
+
+/// The detail of an `ERR … unsupported`: the statement's first word, why it is not
+/// executed, and what to do.
+fn refusal(w: &str, why: Refused) -> String {
+    const FLATTEN: &str = "flatten the program first (e.g. the OLP's inline-subprograms option)";
+    match why {
+        Refused::ControlFlow => format!("{w}: control flow is not executed; {FLATTEN}"),
+        Refused::Assignment => format!("{w} := …: assignments are not executed; {FLATTEN}"),
+        Refused::Interrupt => format!("{w}: interrupts are not executed; remove them"),
+        Refused::Motion => {
+            format!("{w}: only MoveAbsJ moves are executed; export joint targets (MoveAbsJ)")
+        }
+        Refused::LateBinding => {
+            format!("{w}\"…\"%: late-binding calls are not executed; {FLATTEN}")
+        }
+        Refused::Call => format!(
+            "{w}: a routine call or an instruction the controller side does not run; {FLATTEN}"
+        ),
+    }
+}
+
+/// The arguments of an instruction as text: tokens with a space after `,` and between
+/// words (`do1, 1`, `"Part done" \Num:=3`, `\On`).
+fn render(t: &[Token]) -> String {
+    let mut out = String::new();
+    let mut prev_word = false;
+    for tok in t {
+        let word = matches!(tok, Token::Word(_) | Token::Str(_));
+        if (word || *tok == Token::Punct(b'\\')) && prev_word {
+            out.push(' ');
+        }
+        match tok {
+            Token::Word(w) => out.push_str(w),
+            Token::Str(s) => {
+                out.push('"');
+                out.push_str(&s.replace('"', "\"\""));
+                out.push('"');
+            }
+            Token::Assign => out.push_str(":="),
+            Token::Punct(c) => out.push(char::from(*c)),
+        }
+        prev_word = word;
+        if *tok == Token::Punct(b',') {
+            out.push(' ');
+            prev_word = false;
+        }
+    }
+    out
 }
 
 /// A byte that starts an identifier or a number (`.5` is a number).
@@ -689,7 +932,8 @@ MoveAbsJ [[1,2,3,4,5,6],[0,0,0,0,0,0]], v1, fine, t;\n");
         assert!(matches!(
             &a[1],
             // `IF b` holds no `;`: a control line of its own (PROTOCOL.md §3.1).
-            Action::Error { line: 2, code: ErrCode::Unsupported, detail } if detail == "IF"
+            Action::Error { line: 2, code: ErrCode::Unsupported, detail }
+                if detail.starts_with("IF: control flow is not executed; flatten")
         ));
     }
 

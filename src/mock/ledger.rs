@@ -2,6 +2,14 @@
 //! joints as received (degrees) and the actual measured point (mm). The header is written
 //! when the file is created and every row is flushed at once, so that a crash or SIGTERM
 //! loses nothing: the file is the record of what the robot would have done.
+//!
+//! The instructions that do not move the robot (settings, waits, I/O, messages) go to a
+//! second file, [`Events`] (`--events`), so that the move ledger keeps its format:
+//! `n,time_s,after_move,line,statement,arguments`, where `time_s` is the controller's
+//! clock (s since the mock started; a wait counts its full length even when
+//! `--time-scale` shortened it), `after_move` the number of ledger rows (moves) before the
+//! event, `line` the statement's line on its connection, and `arguments` the arguments as
+//! read, quoted as CSV (RFC 4180) when they hold a comma or a quote.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -63,9 +71,101 @@ impl Ledger {
     }
 }
 
+/// The header of the events file.
+pub const EVENTS_HEADER: &str = "n,time_s,after_move,line,statement,arguments";
+
+/// An open events file: one row per executed instruction that is not a move.
+#[derive(Debug)]
+pub struct Events {
+    /// The file; unbuffered so that each row is one write.
+    file: File,
+    /// Rows written so far.
+    rows: u64,
+}
+
+/// One event, as [`Events::record`] writes it.
+#[derive(Clone, Copy, Debug)]
+pub struct Event<'a> {
+    /// The controller's clock, s since the mock started.
+    pub time_s: f64,
+    /// Moves on the ledger before this event.
+    pub after_move: u64,
+    /// The statement's line on its connection.
+    pub line: u64,
+    /// The instruction (`WaitTime`).
+    pub statement: &'a str,
+    /// Its arguments as read.
+    pub arguments: &'a str,
+}
+
+impl Events {
+    /// Creates (truncating) `path` and writes the header.
+    pub fn create(path: &Path) -> std::io::Result<Events> {
+        let mut file = OpenOptions::new()
+            .create(true)
+            .write(true)
+            .truncate(true)
+            .open(path)?;
+        file.write_all(format!("{EVENTS_HEADER}\n").as_bytes())?;
+        file.flush()?;
+        Ok(Events { file, rows: 0 })
+    }
+
+    /// Appends one event; returns its `n`.
+    pub fn record(&mut self, e: &Event<'_>) -> std::io::Result<u64> {
+        let n = self.rows + 1;
+        let row = format!(
+            "{n},{:.3},{},{},{},{}\n",
+            e.time_s,
+            e.after_move,
+            e.line,
+            csv_field(e.statement),
+            csv_field(e.arguments)
+        );
+        self.file.write_all(row.as_bytes())?;
+        self.file.flush()?;
+        self.rows = n;
+        Ok(n)
+    }
+}
+
+/// A CSV field: quoted, its quotes doubled, when it holds a comma, a quote or a line end.
+pub fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn events_are_on_disk_at_once_and_quoted_as_csv() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("events.csv");
+        let mut e = Events::create(&path).unwrap();
+        let ev = Event {
+            time_s: 1.5,
+            after_move: 2,
+            line: 7,
+            statement: "TPWrite",
+            arguments: "\"Part \"\"A\"\", done\" \\Num:=3",
+        };
+        assert_eq!(e.record(&ev).unwrap(), 1);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(
+            text,
+            format!(
+                "{EVENTS_HEADER}\n1,1.500,2,7,TPWrite,\"\"\"Part \"\"\"\"A\"\"\"\", done\"\" \\Num:=3\"\n"
+            )
+        );
+        let mut r = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+        let row = r.records().next().unwrap().unwrap();
+        assert_eq!(&row[5], ev.arguments);
+    }
 
     #[test]
     fn each_row_is_on_disk_as_soon_as_it_is_recorded() {

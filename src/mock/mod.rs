@@ -6,10 +6,13 @@
 //! # Layout
 //!
 //! - [`server`]: the accept loop (one connection after another) and the replies
-//!   (`ACK`, `ERR`, `DONE`), with the fault switches `--fail-after` and `--ack-delay-ms`.
-//! - [`interpreter`]: what the controller side executes: declarations and `MoveAbsJ`, in
-//!   stream order; anything else halts it.
-//! - [`ledger`]: the CSV record, one flushed row per move.
+//!   (`ACK`, `OK`, `ERR`, `DONE`), with the fault switches `--fail-after` and `--ack-delay-ms`.
+//! - [`interpreter`]: what the controller side executes, in stream order: declarations,
+//!   `MoveAbsJ` and the instructions of [`subset`]; anything else halts it.
+//! - [`subset`]: settings, waits, I/O and messages; [`signals`]: the simulated signals
+//!   (`--inputs`).
+//! - [`ledger`]: the CSV records, one flushed row per move, and one per other executed
+//!   instruction (`--events`).
 //! - [`differential`]: the daemon's reader against the interpreter, in memory: every move
 //!   executed was compensated (the fuzz target and the proptest of the fail-closed rules).
 
@@ -17,6 +20,8 @@ pub mod differential;
 pub mod interpreter;
 pub mod ledger;
 pub mod server;
+pub mod signals;
+pub mod subset;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -45,4 +50,10 @@ pub struct MockConfig {
     pub record: Option<PathBuf>,
     /// A file that receives every byte the mock receives, appended to.
     pub capture: Option<PathBuf>,
+    /// The events file (CSV): one row per executed instruction that is not a move.
+    pub events: Option<PathBuf>,
+    /// The simulated signals (`--inputs`).
+    pub signals: signals::Signals,
+    /// Factor on every wait (`WaitTime`, `\MaxTime`): 1 real time, 0 no wait at all.
+    pub time_scale: f64,
 }

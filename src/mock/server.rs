@@ -1,17 +1,20 @@
 //! The mock controller's socket side: one connection after another, each interpreted in
-//! stream order, each move recorded in the ledger and acknowledged.
+//! stream order, each move recorded in the ledger and acknowledged, each other executed
+//! instruction recorded in the events file and answered `OK`; waits are performed here,
+//! scaled by `--time-scale`.
 
 use sha2::{Digest, Sha256};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpListener, TcpStream};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
 use super::interpreter::{Action, ErrCode, Interpreter};
-use super::ledger::Ledger;
+use super::ledger::{Event, Events, Ledger};
+use super::signals::Signals;
 use super::MockConfig;
 use crate::kinematics::{deg_to_rad, Kinematics};
 use crate::sim::Tracker;
@@ -22,6 +25,12 @@ const READ_CHUNK_BYTES: usize = 16 * 1024;
 /// `ACK <n> <line>`: move `n` of this connection, whose statement ended on `line`, is done.
 pub fn ack_line(n: u64, line: u64) -> String {
     format!("ACK {n} {line}\n")
+}
+
+/// `OK <k> <line> <statement>`: instruction `k` of this connection that is not a move
+/// (`WaitTime`, `SetDO`, …), whose statement ended on `line`, is done.
+pub fn ok_line(k: u64, line: u64, statement: &str) -> String {
+    format!("OK {k} {line} {statement}\n")
 }
 
 /// `ERR <line> <code>: <detail>`: the statement ending on `line` cannot be executed;
@@ -51,6 +60,21 @@ struct Cell {
     ledger: Option<Ledger>,
     /// The raw bytes received, if asked.
     capture: Option<File>,
+    /// One row per other executed instruction, if asked.
+    events: Option<Events>,
+    /// The signals as the last connection left them.
+    signals: Signals,
+    /// When the mock started: the events' clock.
+    started: Instant,
+    /// Seconds of waits the time scale cut short: added to the clock.
+    skipped_s: f64,
+}
+
+impl Cell {
+    /// The controller's clock, s since the mock started, waits at full length.
+    fn clock_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64() + self.skipped_s
+    }
 }
 
 /// Serves connections one after another on `listener` until `shutdown`. Logs
@@ -69,6 +93,10 @@ pub async fn run(
             Some(p) => Some(OpenOptions::new().create(true).append(true).open(p)?),
             None => None,
         },
+        events: config.events.as_deref().map(Events::create).transpose()?,
+        signals: config.signals.clone(),
+        started: Instant::now(),
+        skipped_s: 0.0,
     };
     tracing::info!("listening on {}", listener.local_addr()?);
     loop {
@@ -123,7 +151,7 @@ async fn serve(
     cell: &mut Cell,
 ) -> std::io::Result<Served> {
     let _ = stream.set_nodelay(true);
-    let mut it = Interpreter::new(cell.limits_deg);
+    let mut it = Interpreter::with_signals(cell.limits_deg, cell.signals.clone());
     let mut buf = vec![0u8; READ_CHUNK_BYTES];
     let mut actions = Vec::new();
     let mut replies = String::new();
@@ -166,6 +194,36 @@ async fn serve(
                         });
                     }
                 }
+                Action::Wait { line, duration_s } => {
+                    stream.write_all(replies.as_bytes()).await?;
+                    replies.clear();
+                    let scaled_s = duration_s * config.time_scale;
+                    tracing::debug!(line, duration_s, scaled_s, "waiting");
+                    if scaled_s > 0.0 {
+                        let d = Duration::try_from_secs_f64(scaled_s).unwrap_or(Duration::MAX);
+                        tokio::time::sleep(d).await;
+                    }
+                    cell.skipped_s += duration_s - scaled_s;
+                }
+                Action::Executed {
+                    k,
+                    line,
+                    statement,
+                    arguments,
+                } => {
+                    let time_s = cell.clock_s();
+                    let after_move = cell.ledger.as_ref().map_or(0, Ledger::rows);
+                    if let Some(e) = cell.events.as_mut() {
+                        e.record(&Event {
+                            time_s,
+                            after_move,
+                            line,
+                            statement,
+                            arguments: &arguments,
+                        })?;
+                    }
+                    replies.push_str(&ok_line(k, line, statement));
+                }
                 Action::Error { line, code, detail } => {
                     tracing::warn!(line, "halted: {}: {detail}", code.as_str());
                     replies.push_str(&error_line(line, code, &detail));
@@ -180,6 +238,7 @@ async fn serve(
             replies.clear();
         }
         if n == 0 {
+            cell.signals = it.controller().signals.clone();
             stream.shutdown().await?;
             return Ok(Served {
                 moves: it.moves(),

@@ -390,7 +390,7 @@ pub fn jointtarget(q: &[f64; 6]) -> String {
 /// The replies a mock sends for `stream` (what it receives): its own interpreter replayed.
 pub fn mock_replies(stream: &[u8]) -> String {
     use abscomp::mock::interpreter::{Action, Interpreter};
-    use abscomp::mock::server::{ack_line, done_line, error_line};
+    use abscomp::mock::server::{ack_line, done_line, error_line, ok_line};
     let mut it = Interpreter::new(RobotModel::irb120().limits_deg);
     let mut actions = Vec::new();
     it.push(stream, &mut actions);
@@ -400,6 +400,10 @@ pub fn mock_replies(stream: &[u8]) -> String {
         match a {
             Action::Move { n, line, .. } => out.push_str(&ack_line(n, line)),
             Action::Error { line, code, detail } => out.push_str(&error_line(line, code, &detail)),
+            Action::Executed {
+                k, line, statement, ..
+            } => out.push_str(&ok_line(k, line, statement)),
+            Action::Wait { .. } => {}
         }
     }
     out.push_str(&done_line(it.moves()));

@@ -1,0 +1,456 @@
+//! The controller side runs ordinary generated programs unmodified (issue 15): settings,
+//! waits, I/O on named signals and messages around `MoveAbsJ` moves. Golden programs of
+//! our own in the style of the RoboDK and RobotStudio exporters stream through
+//! `abscomp serve` into the mock and run to `DONE`, every move in the ledger and every
+//! other statement in the events file; each statement kind succeeds and fails as
+//! PROTOCOL.md §3.3 says; control flow, calls, assignments and interrupts are refused with
+//! what to do.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod daemon_support;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use abscomp::mock::ledger::EVENTS_HEADER;
+use abscomp::mock::subset::EXECUTED;
+use daemon_support::*;
+
+const J: &str = "[[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+
+fn subset_dir() -> PathBuf {
+    root().join("tests").join("data").join("subset")
+}
+
+/// One row of the events file.
+#[derive(Clone, Debug, PartialEq)]
+struct EventRow {
+    n: u64,
+    time_s: f64,
+    after_move: u64,
+    line: u64,
+    statement: String,
+    arguments: String,
+}
+
+fn events(path: &Path) -> Vec<EventRow> {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert_eq!(text.lines().next(), Some(EVENTS_HEADER));
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            assert_eq!(rec.len(), 6, "{rec:?}");
+            EventRow {
+                n: rec[0].parse().unwrap(),
+                time_s: rec[1].parse().unwrap(),
+                after_move: rec[2].parse().unwrap(),
+                line: rec[3].parse().unwrap(),
+                statement: rec[4].to_string(),
+                arguments: rec[5].to_string(),
+            }
+        })
+        .collect()
+}
+
+/// What a program of one statement a line must give, read from its text independently of
+/// the interpreter: `ACK` per `MoveAbsJ`, `OK` per executed instruction, then `DONE`;
+/// and the events `(line, statement, moves before it)`.
+fn oracle(program: &str) -> (String, Vec<(u64, String, u64)>) {
+    let mut replies = String::new();
+    let mut evs = Vec::new();
+    let (mut n, mut k) = (0, 0);
+    for (i, line) in program.lines().enumerate() {
+        let code = line.split('!').next().unwrap().trim();
+        if !code.ends_with(';') {
+            continue;
+        }
+        let first: String = code
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if first == "MoveAbsJ" {
+            n += 1;
+            replies.push_str(&format!("ACK {n} {}\n", i + 1));
+        } else if EXECUTED.contains(&first.as_str()) {
+            k += 1;
+            replies.push_str(&format!("OK {k} {} {first}\n", i + 1));
+            evs.push((i as u64 + 1, first, n));
+        }
+    }
+    replies.push_str(&format!("DONE {n}\n"));
+    (replies, evs)
+}
+
+/// The robot axes of every `[[r1,…,r6],` in `text`.
+fn robot_axes(text: &str) -> Vec<[f64; 6]> {
+    text.split("[[")
+        .skip(1)
+        .filter_map(|t| {
+            let v: Vec<f64> = t
+                .split(']')
+                .next()?
+                .split(',')
+                .map(|x| x.trim().parse().ok())
+                .collect::<Option<_>>()?;
+            <[f64; 6]>::try_from(v).ok()
+        })
+        .collect()
+}
+
+fn golden(name: &str) {
+    let program = std::fs::read_to_string(subset_dir().join(name)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ledger_path = dir.path().join("ledger.csv");
+    let events_path = dir.path().join("events.csv");
+    let inputs = subset_dir().join("inputs.csv");
+    let p = params("paper-table-ii.toml");
+    let (_mock, daemon, _audit) = Proc::cell(
+        &p,
+        &[
+            "--record",
+            ledger_path.to_str().unwrap(),
+            "--events",
+            events_path.to_str().unwrap(),
+            "--inputs",
+            inputs.to_str().unwrap(),
+            "--time-scale",
+            "0",
+        ],
+        dir.path(),
+    );
+    let (want, want_events) = oracle(&program);
+    assert!(
+        want_events.len() >= 12,
+        "{name}: a golden program is full of them"
+    );
+    let replies = send(daemon.addr, program.as_bytes());
+    assert_eq!(replies, want, "{name}");
+    assert!(!replies.contains("ERR"));
+    // Every move in the ledger, compensated (Table II moves every target).
+    let rows = ledger(&ledger_path);
+    assert_eq!(rows.len(), acks(&replies), "{name}");
+    let rewritten = expected_rewrite(program.as_bytes(), &p, Default::default());
+    let compensated = robot_axes(&String::from_utf8(rewritten).unwrap());
+    let raw = robot_axes(&program);
+    for row in &rows {
+        let q = row.q_deg;
+        let near = |c: &[f64; 6]| c.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-9);
+        assert!(
+            compensated.iter().any(near) && !raw.iter().any(near),
+            "{name}: row {} {q:?} is not a compensated target",
+            row.n
+        );
+    }
+    // Every other statement in the events file, in order, between the right moves.
+    let evs = events(&events_path);
+    let got: Vec<(u64, String, u64)> = evs
+        .iter()
+        .map(|e| (e.line, e.statement.clone(), e.after_move))
+        .collect();
+    assert_eq!(got, want_events, "{name}");
+    for (i, e) in evs.iter().enumerate() {
+        assert_eq!(e.n, i as u64 + 1);
+        if i > 0 {
+            assert!(
+                e.time_s >= evs[i - 1].time_s,
+                "{name}: the clock runs forward"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_program_in_the_style_of_robodk_runs_unmodified_to_done() {
+    golden("robodk_style.mod");
+}
+
+#[test]
+fn a_program_in_the_style_of_robotstudio_runs_unmodified_to_done() {
+    golden("robotstudio_style.mod");
+}
+
+/// A mock with the golden programs' signals, its events file, and extra arguments.
+struct Mock {
+    proc: Proc,
+    _dir: tempfile::TempDir,
+    events: PathBuf,
+}
+
+fn mock(extra: &[&str]) -> Mock {
+    let dir = tempfile::tempdir().unwrap();
+    let events = dir.path().join("events.csv");
+    let truth = params("zero.toml");
+    let inputs = subset_dir().join("inputs.csv");
+    let mut args = vec![
+        "--truth",
+        truth.to_str().unwrap(),
+        "--inputs",
+        inputs.to_str().unwrap(),
+        "--events",
+        events.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    Mock {
+        proc: Proc::mock(&refs),
+        _dir: dir,
+        events,
+    }
+}
+
+impl Mock {
+    /// `program` then a move: the replies.
+    fn run(&self, program: &str) -> String {
+        let text = format!("{program}\nMoveAbsJ {J}, v100, fine, tool0;\n");
+        send(self.proc.addr, text.as_bytes())
+    }
+
+    fn events(&self) -> Vec<EventRow> {
+        events(&self.events)
+    }
+}
+
+/// The statements of `program` (one a line) run and are answered `OK`, then the move.
+fn assert_runs(m: &Mock, program: &str) {
+    let lines = program.lines().count() as u64;
+    let replies = m.run(program);
+    let mut want = String::new();
+    for (i, l) in program.lines().enumerate() {
+        let name: String = l
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric())
+            .collect();
+        want.push_str(&format!("OK {} {} {name}\n", i + 1, i + 1));
+    }
+    want.push_str(&format!("ACK 1 {}\nDONE 1\n", lines + 1));
+    assert_eq!(replies, want, "{program}");
+}
+
+/// `stmt` fails with `ERR 1 <code>: …` holding `needle`, and the move after it never runs.
+fn assert_fails(m: &Mock, stmt: &str, code: &str, needle: &str) {
+    let replies = m.run(stmt);
+    let mut lines = replies.lines();
+    let err = lines.next().unwrap();
+    assert!(
+        err.starts_with(&format!("ERR 1 {code}: ")) && err.contains(needle),
+        "{stmt}: {replies}"
+    );
+    assert_eq!(lines.collect::<Vec<_>>(), ["DONE 0"], "{stmt}");
+}
+
+#[test]
+fn settings_are_recorded_and_bad_ones_refused() {
+    let m = mock(&[]);
+    assert_runs(
+        &m,
+        "ConfJ \\On;\nConfL \\Off;\nSingArea \\Wrist;\nAccSet 50, 100;\nVelSet 50, 800;\n\
+         PathAccLim TRUE \\AccMax:=4, FALSE;",
+    );
+    let evs = m.events();
+    let args: Vec<(&str, &str)> = evs
+        .iter()
+        .map(|e| (e.statement.as_str(), e.arguments.as_str()))
+        .collect();
+    assert_eq!(
+        args,
+        [
+            ("ConfJ", "\\On"),
+            ("ConfL", "\\Off"),
+            ("SingArea", "\\Wrist"),
+            ("AccSet", "50, 100"),
+            ("VelSet", "50, 800"),
+            ("PathAccLim", "TRUE \\AccMax:=4, FALSE"),
+        ]
+    );
+    assert_fails(&m, "ConfJ;", "argument", "exactly one of \\On, \\Off");
+    assert_fails(&m, "SingArea \\On;", "argument", "exactly one of");
+    assert_fails(&m, "AccSet acc, 100;", "argument", "literal number");
+    assert_fails(&m, "VelSet 50;", "argument", "takes 2");
+}
+
+#[test]
+fn wait_time_really_waits_scaled_by_time_scale() {
+    let m = mock(&["--time-scale", "0.5"]);
+    let t0 = Instant::now();
+    assert_runs(
+        &m,
+        "TPErase;\nWaitTime 0.4;\nWaitTime \\InPos, 0.2;\nTPErase;",
+    );
+    assert!(
+        t0.elapsed() >= Duration::from_millis(300),
+        "{:?}",
+        t0.elapsed()
+    );
+    // The controller's clock counts the full waits.
+    let evs = m.events();
+    assert!(evs[3].time_s - evs[0].time_s >= 0.6, "{evs:?}");
+    assert_fails(&m, "WaitTime -1;", "argument", "negative");
+    assert_fails(&m, "WaitTime t;", "argument", "literal number");
+    // --time-scale 0: no wait, the clock still counts it.
+    let m0 = mock(&["--time-scale", "0"]);
+    assert_runs(&m0, "TPErase;\nWaitTime 1000;\nTPErase;");
+    let evs = m0.events();
+    assert!(evs[2].time_s - evs[0].time_s >= 1000.0, "{evs:?}");
+}
+
+#[test]
+fn digital_outputs_are_set_on_named_signals_and_unknown_ones_refused() {
+    let m = mock(&["--time-scale", "0"]);
+    assert_runs(
+        &m,
+        "SetDO doGripper, 1;\nWaitDO doGripper, 1;\nReset doGripper;\nWaitDO doGripper, 0;\n\
+         Set doglue;\nSetDO \\SDelay:=0.1, doGlue, low;\nPulseDO \\PLength:=0.3, doMarker;\n\
+         WaitDO doMarker, 0;",
+    );
+    assert_fails(&m, "SetDO doNothing, 1;", "signal", "no signal `doNothing`");
+    assert_fails(&m, "Set doNothing;", "signal", "doNothing");
+    assert_fails(&m, "Reset doNothing;", "signal", "doNothing");
+    assert_fails(&m, "PulseDO doNothing;", "signal", "doNothing");
+    assert_fails(&m, "SetDO diPartPresent, 1;", "signal", "is a DI signal");
+    assert_fails(&m, "SetDO doGripper, 2;", "argument", "0, 1, low or high");
+}
+
+#[test]
+fn analog_and_group_outputs_are_set_and_bad_ones_refused() {
+    let m = mock(&[]);
+    assert_runs(
+        &m,
+        "SetAO aoFlow, 2.5;\nSetAO aoFlow, -1;\nSetGO goRecipe, 7;",
+    );
+    assert_eq!(m.events()[2].arguments, "goRecipe, 7");
+    assert_fails(&m, "SetAO aoNothing, 1;", "signal", "aoNothing");
+    assert_fails(&m, "SetGO goNothing, 1;", "signal", "goNothing");
+    assert_fails(
+        &m,
+        "SetGO goRecipe, 1.5;",
+        "argument",
+        "non-negative integer",
+    );
+    assert_fails(&m, "SetAO doGlue, 1;", "signal", "is a DO signal");
+}
+
+#[test]
+fn wait_di_passes_on_the_input_value_and_times_out_otherwise() {
+    let m = mock(&["--time-scale", "0.5"]);
+    assert_runs(
+        &m,
+        "WaitDI diPartPresent, 1;\nWaitDI diNoPart, 0 \\MaxTime:=3;\nWaitDI diDoorClosed, high;",
+    );
+    let t0 = Instant::now();
+    assert_fails(
+        &m,
+        "WaitDI diNoPart, 1 \\MaxTime:=0.4;",
+        "wait-timeout",
+        "not met within 0.4 s",
+    );
+    assert!(
+        t0.elapsed() >= Duration::from_millis(200),
+        "waited out \\MaxTime, scaled"
+    );
+    assert_fails(&m, "WaitDI diNoPart, 1;", "wait-timeout", "never be met");
+    assert_fails(
+        &m,
+        "WaitDI diUnknown, 1;",
+        "signal",
+        "no signal `diUnknown`",
+    );
+    assert_fails(&m, "WaitDI doGlue, 1;", "signal", "is a DO signal");
+    assert_fails(
+        &m,
+        "WaitDI diNoPart, 1 \\TimeFlag:=late;",
+        "unsupported",
+        "TimeFlag",
+    );
+}
+
+#[test]
+fn wait_do_passes_on_the_output_value_and_times_out_otherwise() {
+    let m = mock(&["--time-scale", "0"]);
+    assert_runs(
+        &m,
+        "WaitDO doReady, 1;\nSetDO doGlue, 1;\nWaitDO doGlue, 1 \\MaxTime:=1;",
+    );
+    assert_fails(
+        &m,
+        "WaitDO doGripper, 1 \\MaxTime:=1;",
+        "wait-timeout",
+        "within 1 s",
+    );
+    assert_fails(&m, "WaitDO doNothing, 1;", "signal", "doNothing");
+}
+
+#[test]
+fn messages_are_recorded_and_non_literal_ones_refused() {
+    let m = mock(&[]);
+    assert_runs(
+        &m,
+        "TPWrite \"Cycle, part \"\"A\"\"\";\nTPWrite \"Count: \" \\Num:=12;\nTPErase;\n\
+         ErrWrite \\W, \"Cell\", \"Door open\";\nErrWrite \"Cell\", \"Stop\" \\RL2:=\"call\";",
+    );
+    let evs = m.events();
+    assert_eq!(evs[0].arguments, "\"Cycle, part \"\"A\"\"\"");
+    assert_eq!(evs[1].arguments, "\"Count: \" \\Num:=12");
+    assert_eq!(evs[3].arguments, "\\W, \"Cell\", \"Door open\"");
+    assert_fails(
+        &m,
+        "TPWrite \"n = \" + NumToStr(n, 0);",
+        "argument",
+        "literal string",
+    );
+    assert_fails(&m, "TPWrite \"x\" \\Pos:=p;", "argument", "\\Pos");
+    assert_fails(&m, "ErrWrite \"Cell\";", "argument", "takes 2");
+}
+
+#[test]
+fn control_flow_calls_assignments_and_interrupts_are_refused_with_what_to_do() {
+    let m = mock(&[]);
+    for (stmt, needle) in [
+        (
+            "IF diPartPresent = 1 THEN",
+            "IF: control flow is not executed; flatten",
+        ),
+        ("WHILE TRUE DO", "WHILE: control flow"),
+        ("FOR i FROM 1 TO 3 DO", "FOR: control flow"),
+        ("TEST n", "TEST: control flow"),
+        ("GOTO next;", "GOTO: control flow"),
+        ("Path_10;", "Path_10: a routine call"),
+        (
+            "nCount := nCount + 1;",
+            "nCount := …: assignments are not executed",
+        ),
+        (
+            "CONNECT irDoor WITH trDoor;",
+            "CONNECT: interrupts are not executed",
+        ),
+        ("IDelete irDoor;", "IDelete: interrupts"),
+    ] {
+        assert_fails(&m, stmt, "unsupported", needle);
+        if !needle.contains("interrupts") {
+            let r = m.run(stmt);
+            assert!(r.contains("inline-subprograms option"), "{r}");
+        }
+    }
+}
+
+#[test]
+fn through_serve_an_assignment_stops_the_program_before_its_next_move() {
+    let dir = tempfile::tempdir().unwrap();
+    let ledger_path = dir.path().join("ledger.csv");
+    let p = params("paper-table-ii.toml");
+    let (_mock, daemon, _audit) =
+        Proc::cell(&p, &["--record", ledger_path.to_str().unwrap()], dir.path());
+    let program = format!(
+        "MODULE M\nVAR num n := 0;\nPROC main()\nMoveAbsJ {J}, v100, fine, tool0;\nn := n + 1;\n\
+         MoveAbsJ {J}, v100, fine, tool0;\nENDPROC\nENDMODULE\n"
+    );
+    let replies = send(daemon.addr, program.as_bytes());
+    assert!(
+        replies.starts_with("ACK 1 4\nERR 5 unsupported: n := …: assignments are not executed"),
+        "{replies}"
+    );
+    assert!(replies.ends_with("DONE 1\n"), "{replies}");
+    assert_eq!(ledger(&ledger_path).len(), 1);
+}
