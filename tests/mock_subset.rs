@@ -361,7 +361,7 @@ fn wait_di_passes_on_the_input_value_and_times_out_otherwise() {
     assert_fails(
         &m,
         "WaitDI diNoPart, 1 \\TimeFlag:=late;",
-        "unsupported",
+        "argument",
         "TimeFlag",
     );
 }

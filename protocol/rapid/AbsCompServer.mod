@@ -5,15 +5,19 @@ MODULE AbsCompServer
   ! The daemon (abscomp serve) connects here and streams a RAPID program as text,
   ! its joint targets already compensated. This module reads the stream in
   ! order, keeps the jointtarget declarations it receives in a table, executes
-  ! every MoveAbsJ (inline target or declared name) and answers, one line each:
+  ! every MoveAbsJ (inline target or declared name), executes the settings,
+  ! waits, I/O on named signals and messages of PROTOCOL.md section 3.3 with
+  ! literal arguments, and answers, one line each:
   !
   !   ACK <n> <line>               move n, whose statement ended on <line>, done
+  !   OK <k> <line> <name>         instruction k (not a move) done
   !   ERR <line> <code>: <detail>  statement cannot be executed; nothing more
   !                                is executed until the end of the stream
   !   DONE <n>                     end of stream; n moves were executed
   !
   ! Codes: unsupported, unknown-target, no-value, unsupported-target, malformed,
-  ! joint-limit, too-long, table-full, motion (see PROTOCOL.md).
+  ! joint-limit, too-long, table-full, motion, argument, signal, wait-timeout
+  ! (see PROTOCOL.md).
   !
   ! Every move uses the speed, zone and tool declared below; the statement's
   ! own arguments after the target are not read.
@@ -65,6 +69,16 @@ MODULE AbsCompServer
   CONST num S_SKIP := 13;
   CONST num S_UNSUPPORTED := 14;
   CONST num S_BAD := 15;
+  CONST num S_INS := 16;
+  ! Kinds of the tokens of an instruction's arguments.
+  CONST num TK_WORD := 1;
+  CONST num TK_STR := 2;
+  CONST num TK_PUNCT := 3;
+  CONST num TK_NUM := 4;
+  ! Most tokens, required and optional arguments of one instruction.
+  CONST num ABS_MAX_TOK := 32;
+  CONST num ABS_MAX_POS := 4;
+  CONST num ABS_MAX_OPT := 6;
   ! Kinds of table entries.
   CONST num K_VALUE := 1;
   CONST num K_NO_VALUE := 2;
@@ -127,6 +141,35 @@ MODULE AbsCompServer
   VAR string abs_bad_code;
   VAR string abs_bad_detail;
 
+  !--- Instructions (settings, waits, I/O, messages) ------------------------------
+  ! The instruction as RAPID spells it, its tokens, its arguments.
+  VAR string abs_ins;
+  VAR num abs_executed;
+  VAR num abs_ntk;
+  VAR num abs_tk_type{ABS_MAX_TOK};
+  VAR num abs_tk_code{ABS_MAX_TOK};
+  VAR string abs_tk_text{ABS_MAX_TOK};
+  ! The token a string being read goes into (0: none).
+  VAR num abs_str_tok;
+  VAR num abs_npos;
+  VAR num abs_pos_type{ABS_MAX_POS};
+  VAR string abs_pos_text{ABS_MAX_POS};
+  VAR num abs_nopt;
+  VAR string abs_opt_name{ABS_MAX_OPT};
+  VAR num abs_opt_type{ABS_MAX_OPT};
+  VAR string abs_opt_text{ABS_MAX_OPT};
+  VAR bool abs_opt_used{ABS_MAX_OPT};
+  VAR bool abs_args_ok;
+  ! In a statement that is not executed: a ':=' before any ',' or '\' (an
+  ! assignment), and whether a ',' or '\' came.
+  VAR bool abs_assign;
+  VAR bool abs_sep_seen;
+  ! The signals an I/O statement names, reached by name with AliasIO.
+  VAR signaldo abs_do;
+  VAR signaldi abs_di;
+  VAR signalao abs_ao;
+  VAR signalgo abs_go;
+
   PROC main()
     abs_open_server;
     WHILE TRUE DO
@@ -188,6 +231,7 @@ MODULE AbsCompServer
     abs_eof := FALSE;
     abs_receiving := FALSE;
     abs_moves := 0;
+    abs_executed := 0;
     abs_halted := FALSE;
     abs_tab_count := 0;
     abs_line := 1;
@@ -218,6 +262,11 @@ MODULE AbsCompServer
     abs_k := 0;
     abs_sign := 1;
     abs_signed := FALSE;
+    abs_ins := "";
+    abs_ntk := 0;
+    abs_str_tok := 0;
+    abs_assign := FALSE;
+    abs_sep_seen := FALSE;
   ENDPROC
 
   ! Sends one reply line.
@@ -227,11 +276,14 @@ MODULE AbsCompServer
 
   ! Reports a statement that cannot be executed and stops executing.
   PROC abs_fail(string code, string detail)
+    VAR string head;
     VAR string shown;
     IF abs_halted RETURN;
+    ! The reply and its line feed fit one string of 80 characters.
+    head := "ERR " + NumToStr(abs_line, 0) + " " + code + ": ";
     shown := detail;
-    IF StrLen(shown) > 40 shown := StrPart(shown, 1, 40);
-    abs_send "ERR " + NumToStr(abs_line, 0) + " " + code + ": " + shown;
+    IF StrLen(head) + StrLen(shown) > 79 shown := StrPart(shown, 1, 79 - StrLen(head));
+    abs_send head + shown;
     abs_halted := TRUE;
     TPWrite "abscomp: halted at line " + NumToStr(abs_line, 0) + ": " + code;
   ENDPROC
@@ -286,14 +338,33 @@ MODULE AbsCompServer
     CASE M_STRING:
       IF abs_quote THEN
         abs_quote := FALSE;
-        IF c = 34 RETURN;
+        IF c = 34 THEN
+          ! A doubled quote is one quote of the string.
+          abs_str_char c;
+          RETURN;
+        ENDIF
         abs_mode := M_CODE;
+        abs_str_tok := 0;
       ELSE
-        IF c = 34 abs_quote := TRUE;
+        IF c = 34 THEN
+          abs_quote := TRUE;
+        ELSE
+          abs_str_char c;
+        ENDIF
         RETURN;
       ENDIF
     ENDTEST
     abs_code_char c;
+  ENDPROC
+
+  ! One byte of a string that is an instruction's argument: kept (80 at most).
+  PROC abs_str_char(num c)
+    IF abs_str_tok = 0 RETURN;
+    IF StrLen(abs_tk_text{abs_str_tok}) >= 80 THEN
+      abs_fail "too-long", "a string over 80 characters";
+      RETURN;
+    ENDIF
+    abs_tk_text{abs_str_tok} := abs_tk_text{abs_str_tok} + ByteToStr(c \Char);
   ENDPROC
 
   ! One byte outside strings and comments.
@@ -406,6 +477,7 @@ MODULE AbsCompServer
     abs_frame_line := FALSE;
     abs_depth := 0;
     IF abs_ctl_line AND abs_st = S_UNSUPPORTED abs_statement_end;
+    abs_str_tok := 0;
     abs_ctl_line := FALSE;
     abs_quote := FALSE;
     IF abs_mode <> M_HEADER abs_mode := M_CODE;
@@ -453,6 +525,9 @@ MODULE AbsCompServer
         abs_st := S_DECL;
       ELSEIF w = "MOVEABSJ" THEN
         abs_st := S_MOVE;
+      ELSEIF abs_ins_name(w) <> "" THEN
+        abs_st := S_INS;
+        abs_ins := abs_ins_name(w);
       ELSE
         abs_st := S_UNSUPPORTED;
         abs_first := word;
@@ -498,6 +573,12 @@ MODULE AbsCompServer
         abs_sign := 1;
         abs_signed := FALSE;
         abs_lit := 3;
+      ENDIF
+    CASE S_INS:
+      IF abs_word_num THEN
+        abs_ins_token TK_NUM, 0, word;
+      ELSE
+        abs_ins_token TK_WORD, 0, word;
       ENDIF
     DEFAULT:
       ! S_DECL_ARRAY, S_READY, S_SKIP, S_UNSUPPORTED, S_BAD: the rest does not matter.
@@ -550,6 +631,16 @@ MODULE AbsCompServer
       ENDIF
     CASE S_LIT:
       abs_lit_punct t;
+    CASE S_INS:
+      IF t = T_STRING THEN
+        abs_ins_token TK_STR, 0, "";
+        IF abs_st = S_INS abs_str_tok := abs_ntk;
+      ELSE
+        abs_ins_token TK_PUNCT, t, "";
+      ENDIF
+    CASE S_UNSUPPORTED:
+      IF t = T_ASSIGN AND NOT abs_sep_seen abs_assign := TRUE;
+      IF t = 44 OR t = 92 abs_sep_seen := TRUE;
     DEFAULT:
     ENDTEST
   ENDPROC
@@ -626,8 +717,10 @@ MODULE AbsCompServer
       abs_fail "unsupported-target", "only an inline jointtarget or a declared name";
     CASE S_READY:
       abs_execute;
+    CASE S_INS:
+      abs_ins_run;
     CASE S_UNSUPPORTED:
-      abs_fail "unsupported", abs_first;
+      abs_refuse;
     CASE S_BAD:
       abs_fail abs_bad_code, abs_bad_detail;
     DEFAULT:
@@ -709,5 +802,484 @@ MODULE AbsCompServer
     IF ERRNO = ERR_SOCK_CLOSED RAISE;
     abs_fail "motion", "error " + NumToStr(ERRNO, 0);
     RETURN;
+  ENDPROC
+
+  ! A statement the module does not execute: name it and say what to do.
+  PROC abs_refuse()
+    VAR string w;
+    VAR string u;
+    w := abs_first;
+    IF StrLen(w) > 24 w := StrPart(w, 1, 24);
+    u := StrMap(w, STR_LOWER, STR_UPPER);
+    IF abs_is_control(u) OR u = "GOTO" OR u = "RETURN" OR u = "EXIT" OR u = "STOP" THEN
+      abs_fail "unsupported", w + ": control flow; flatten the program";
+    ELSEIF abs_assign THEN
+      abs_fail "unsupported", w + " := ...: assignment; flatten the program";
+    ELSEIF u = "CONNECT" OR u = "IDELETE" OR u = "ISIGNALDI" OR u = "ISIGNALDO" OR u = "ITIMER" OR u = "ISLEEP" OR u = "IWATCH" OR u = "IENABLE" OR u = "IDISABLE" THEN
+      abs_fail "unsupported", w + ": interrupts are not run";
+    ELSEIF abs_clip(u, 4) = "MOVE" THEN
+      abs_fail "unsupported", w + ": only MoveAbsJ is run";
+    ELSE
+      abs_fail "unsupported", w + ": not run; flatten (inline subprograms)";
+    ENDIF
+  ENDPROC
+
+  ! The first n characters of s (all of it if shorter).
+  FUNC string abs_clip(string s, num n)
+    IF StrLen(s) <= n RETURN s;
+    RETURN StrPart(s, 1, n);
+  ENDFUNC
+
+  ! The name of an executed instruction as RAPID spells it; "" for another word.
+  FUNC string abs_ins_name(string w)
+    TEST w
+    CASE "CONFJ":
+      RETURN "ConfJ";
+    CASE "CONFL":
+      RETURN "ConfL";
+    CASE "SINGAREA":
+      RETURN "SingArea";
+    CASE "ACCSET":
+      RETURN "AccSet";
+    CASE "VELSET":
+      RETURN "VelSet";
+    CASE "PATHACCLIM":
+      RETURN "PathAccLim";
+    CASE "WAITTIME":
+      RETURN "WaitTime";
+    CASE "SETDO":
+      RETURN "SetDO";
+    CASE "SET":
+      RETURN "Set";
+    CASE "RESET":
+      RETURN "Reset";
+    CASE "PULSEDO":
+      RETURN "PulseDO";
+    CASE "SETAO":
+      RETURN "SetAO";
+    CASE "SETGO":
+      RETURN "SetGO";
+    CASE "WAITDI":
+      RETURN "WaitDI";
+    CASE "WAITDO":
+      RETURN "WaitDO";
+    CASE "TPWRITE":
+      RETURN "TPWrite";
+    CASE "TPERASE":
+      RETURN "TPErase";
+    CASE "ERRWRITE":
+      RETURN "ErrWrite";
+    ENDTEST
+    RETURN "";
+  ENDFUNC
+
+  ! Keeps one token of an instruction's arguments.
+  PROC abs_ins_token(num kind, num code, string text)
+    IF abs_ntk >= ABS_MAX_TOK THEN
+      abs_bad "argument", abs_ins + ": too many arguments";
+      RETURN;
+    ENDIF
+    abs_ntk := abs_ntk + 1;
+    abs_tk_type{abs_ntk} := kind;
+    abs_tk_code{abs_ntk} := code;
+    abs_tk_text{abs_ntk} := text;
+  ENDPROC
+
+  FUNC bool abs_is_punct(num i, num code)
+    IF i < 1 OR i > abs_ntk RETURN FALSE;
+    RETURN abs_tk_type{i} = TK_PUNCT AND abs_tk_code{i} = code;
+  ENDFUNC
+
+  ! One literal value from token i on (a number with an optional sign, a name, a
+  ! string): its kind and text; i moves past it. Anything else: abs_args_ok FALSE.
+  PROC abs_value(INOUT num i, INOUT num kind, INOUT string text)
+    VAR string sign;
+    sign := "";
+    IF abs_is_punct(i, 45) OR abs_is_punct(i, 43) THEN
+      IF abs_is_punct(i, 45) sign := "-";
+      i := i + 1;
+    ENDIF
+    IF i > abs_ntk OR abs_tk_type{i} = TK_PUNCT THEN
+      abs_args_ok := FALSE;
+      RETURN;
+    ENDIF
+    IF sign <> "" AND abs_tk_type{i} <> TK_NUM THEN
+      abs_args_ok := FALSE;
+      RETURN;
+    ENDIF
+    kind := abs_tk_type{i};
+    text := sign + abs_tk_text{i};
+    i := i + 1;
+  ENDPROC
+
+  ! Splits the tokens into required arguments (one literal each) and optional
+  ! ones (a switch, or a name with one literal value).
+  PROC abs_ins_parse()
+    VAR num i;
+    VAR bool have_pos;
+    VAR bool have_opt;
+    abs_npos := 0;
+    abs_nopt := 0;
+    abs_args_ok := TRUE;
+    have_pos := FALSE;
+    have_opt := FALSE;
+    i := 1;
+    WHILE i <= abs_ntk AND abs_args_ok DO
+      IF abs_is_punct(i, 44) THEN
+        IF NOT have_pos AND NOT have_opt abs_args_ok := FALSE;
+        have_pos := FALSE;
+        have_opt := FALSE;
+        i := i + 1;
+        IF i > abs_ntk abs_args_ok := FALSE;
+      ELSEIF abs_is_punct(i, 92) THEN
+        IF i + 1 > abs_ntk OR abs_nopt >= ABS_MAX_OPT THEN
+          abs_args_ok := FALSE;
+        ELSEIF abs_tk_type{i + 1} <> TK_WORD THEN
+          abs_args_ok := FALSE;
+        ELSE
+          abs_nopt := abs_nopt + 1;
+          abs_opt_name{abs_nopt} := StrMap(abs_tk_text{i + 1}, STR_LOWER, STR_UPPER);
+          abs_opt_type{abs_nopt} := 0;
+          abs_opt_text{abs_nopt} := "";
+          abs_opt_used{abs_nopt} := FALSE;
+          i := i + 2;
+          IF abs_is_punct(i, T_ASSIGN) THEN
+            i := i + 1;
+            abs_value i, abs_opt_type{abs_nopt}, abs_opt_text{abs_nopt};
+          ENDIF
+          have_opt := TRUE;
+        ENDIF
+      ELSEIF have_pos OR abs_npos >= ABS_MAX_POS THEN
+        abs_args_ok := FALSE;
+      ELSE
+        abs_npos := abs_npos + 1;
+        abs_value i, abs_pos_type{abs_npos}, abs_pos_text{abs_npos};
+        have_pos := TRUE;
+      ENDIF
+    ENDWHILE
+  ENDPROC
+
+  ! Index of the optional argument name (upper case), 0 if absent; marks it used.
+  FUNC num abs_opt(string name)
+    FOR i FROM 1 TO abs_nopt DO
+      IF abs_opt_name{i} = name THEN
+        abs_opt_used{i} := TRUE;
+        RETURN i;
+      ENDIF
+    ENDFOR
+    RETURN 0;
+  ENDFUNC
+
+  ! Required argument i as a number, FALSE if it is not a literal number.
+  FUNC bool abs_pos_num(num i, INOUT num value)
+    IF i > abs_npos RETURN FALSE;
+    IF abs_pos_type{i} <> TK_NUM RETURN FALSE;
+    RETURN StrToVal(abs_pos_text{i}, value);
+  ENDFUNC
+
+  ! Optional argument i (from abs_opt) as a number.
+  FUNC bool abs_opt_num(num i, INOUT num value)
+    IF i = 0 RETURN FALSE;
+    IF abs_opt_type{i} <> TK_NUM RETURN FALSE;
+    RETURN StrToVal(abs_opt_text{i}, value);
+  ENDFUNC
+
+  ! A word TRUE or FALSE.
+  FUNC bool abs_bool(num kind, string text, INOUT bool value)
+    IF kind <> TK_WORD RETURN FALSE;
+    value := StrMap(text, STR_LOWER, STR_UPPER) = "TRUE";
+    RETURN value OR StrMap(text, STR_LOWER, STR_UPPER) = "FALSE";
+  ENDFUNC
+
+  ! Required argument i as a dionum: 0, 1, low or high.
+  FUNC bool abs_dionum(num i, INOUT num value)
+    VAR string u;
+    IF i > abs_npos RETURN FALSE;
+    u := StrMap(abs_pos_text{i}, STR_LOWER, STR_UPPER);
+    IF u = "0" OR u = "LOW" THEN
+      value := 0;
+      RETURN TRUE;
+    ELSEIF u = "1" OR u = "HIGH" THEN
+      value := 1;
+      RETURN TRUE;
+    ENDIF
+    RETURN FALSE;
+  ENDFUNC
+
+  ! Required argument i must be a name: the signal's name, else an error.
+  FUNC bool abs_pos_name(num i)
+    IF i > abs_npos RETURN FALSE;
+    RETURN abs_pos_type{i} = TK_WORD;
+  ENDFUNC
+
+  ! A complete instruction of the executed subset: check, run, answer OK.
+  PROC abs_ins_run()
+    VAR num a;
+    VAR num b;
+    VAR num c;
+    VAR num o;
+    VAR num o2;
+    VAR bool p;
+    VAR bool q;
+    VAR string s1;
+    VAR string s2;
+    VAR string s3;
+    VAR string s4;
+    abs_ins_parse;
+    IF NOT abs_args_ok THEN
+      abs_fail "argument", abs_ins + ": arguments must be literals";
+      RETURN;
+    ENDIF
+    TEST abs_ins
+    CASE "ConfJ", "ConfL":
+      o := abs_opt("ON");
+      o2 := abs_opt("OFF");
+      IF abs_npos <> 0 OR (o = 0) = (o2 = 0) THEN
+        abs_fail "argument", abs_ins + ": needs exactly one of On, Off";
+        RETURN;
+      ENDIF
+      IF abs_ins = "ConfJ" AND o > 0 ConfJ \On;
+      IF abs_ins = "ConfJ" AND o2 > 0 ConfJ \Off;
+      IF abs_ins = "ConfL" AND o > 0 ConfL \On;
+      IF abs_ins = "ConfL" AND o2 > 0 ConfL \Off;
+    CASE "SingArea":
+      IF abs_npos <> 0 THEN
+        abs_fail "argument", "SingArea: takes 0 argument(s)";
+        RETURN;
+      ELSEIF abs_opt("WRIST") > 0 THEN
+        SingArea \Wrist;
+      ELSEIF abs_opt("LOCKAXIS4") > 0 THEN
+        SingArea \LockAxis4;
+      ELSEIF abs_opt("OFF") > 0 THEN
+        SingArea \Off;
+      ELSE
+        abs_fail "argument", "SingArea: needs Wrist, LockAxis4 or Off";
+        RETURN;
+      ENDIF
+    CASE "AccSet", "VelSet":
+      IF abs_npos <> 2 OR NOT abs_pos_num(1, a) OR NOT abs_pos_num(2, b) THEN
+        abs_fail "argument", abs_ins + ": needs 2 literal numbers";
+        RETURN;
+      ELSEIF a <= 0 OR b <= 0 THEN
+        abs_fail "argument", abs_ins + ": the arguments must be positive";
+        RETURN;
+      ENDIF
+      IF abs_ins = "VelSet" THEN
+        VelSet a, b;
+      ELSE
+        o := abs_opt("FINEPOINTRAMP");
+        IF o = 0 THEN
+          AccSet a, b;
+        ELSEIF abs_opt_num(o, c) THEN
+          AccSet a, b \FinePointRamp:=c;
+        ELSE
+          abs_fail "argument", "AccSet: FinePointRamp needs a number";
+          RETURN;
+        ENDIF
+      ENDIF
+    CASE "PathAccLim":
+      IF abs_npos <> 2 THEN
+        abs_fail "argument", "PathAccLim: takes 2 argument(s)";
+        RETURN;
+      ELSEIF NOT abs_bool(abs_pos_type{1}, abs_pos_text{1}, p) OR NOT abs_bool(abs_pos_type{2}, abs_pos_text{2}, q) THEN
+        abs_fail "argument", "PathAccLim: needs TRUE or FALSE";
+        RETURN;
+      ENDIF
+      o := abs_opt("ACCMAX");
+      o2 := abs_opt("DECELMAX");
+      IF (o > 0 AND NOT abs_opt_num(o, a)) OR (o2 > 0 AND NOT abs_opt_num(o2, b)) THEN
+        abs_fail "argument", "PathAccLim: AccMax, DecelMax need numbers";
+        RETURN;
+      ENDIF
+      IF o > 0 AND o2 > 0 THEN
+        PathAccLim p \AccMax:=a, q \DecelMax:=b;
+      ELSEIF o > 0 THEN
+        PathAccLim p \AccMax:=a, q;
+      ELSEIF o2 > 0 THEN
+        PathAccLim p, q \DecelMax:=b;
+      ELSE
+        PathAccLim p, q;
+      ENDIF
+    CASE "WaitTime":
+      IF abs_npos <> 1 OR NOT abs_pos_num(1, a) THEN
+        abs_fail "argument", "WaitTime: the time must be a literal number";
+        RETURN;
+      ELSEIF a < 0 THEN
+        abs_fail "argument", "WaitTime: a negative time";
+        RETURN;
+      ENDIF
+      IF abs_opt("INPOS") > 0 THEN
+        WaitTime \InPos, a;
+      ELSE
+        WaitTime a;
+      ENDIF
+    CASE "SetDO", "Set", "Reset", "PulseDO", "WaitDO":
+      IF NOT abs_pos_name(1) THEN
+        abs_fail "argument", abs_ins + ": the signal must be a name";
+        RETURN;
+      ENDIF
+      AliasIO abs_pos_text{1}, abs_do;
+      abs_run_do;
+      IF abs_halted RETURN;
+    CASE "SetAO":
+      IF abs_npos <> 2 OR NOT abs_pos_name(1) OR NOT abs_pos_num(2, a) THEN
+        abs_fail "argument", "SetAO: needs a signal and a number";
+        RETURN;
+      ENDIF
+      AliasIO abs_pos_text{1}, abs_ao;
+      SetAO abs_ao, a;
+    CASE "SetGO":
+      IF abs_npos <> 2 OR NOT abs_pos_name(1) OR NOT abs_pos_num(2, a) THEN
+        abs_fail "argument", "SetGO: needs a signal and a number";
+        RETURN;
+      ELSEIF a < 0 OR a <> Trunc(a) THEN
+        abs_fail "argument", "SetGO: a non-negative integer";
+        RETURN;
+      ENDIF
+      AliasIO abs_pos_text{1}, abs_go;
+      SetGO abs_go, a;
+    CASE "WaitDI":
+      IF abs_npos <> 2 OR NOT abs_pos_name(1) OR NOT abs_dionum(2, a) THEN
+        abs_fail "argument", "WaitDI: needs a signal and 0, 1, low or high";
+        RETURN;
+      ENDIF
+      AliasIO abs_pos_text{1}, abs_di;
+      o := abs_opt("MAXTIME");
+      IF o = 0 THEN
+        WaitDI abs_di, a;
+      ELSEIF abs_opt_num(o, b) THEN
+        WaitDI abs_di, a \MaxTime:=b;
+      ELSE
+        abs_fail "argument", "WaitDI: MaxTime needs a number";
+        RETURN;
+      ENDIF
+    CASE "TPWrite":
+      IF abs_npos <> 1 OR abs_pos_type{1} <> TK_STR THEN
+        abs_fail "argument", "TPWrite: the text must be one literal string";
+        RETURN;
+      ENDIF
+      o := abs_opt("NUM");
+      o2 := abs_opt("BOOL");
+      IF o > 0 AND abs_opt_num(o, a) THEN
+        TPWrite abs_pos_text{1} \Num:=a;
+      ELSEIF o2 > 0 AND abs_bool(abs_opt_type{o2}, abs_opt_text{o2}, p) THEN
+        TPWrite abs_pos_text{1} \Bool:=p;
+      ELSEIF o = 0 AND o2 = 0 THEN
+        TPWrite abs_pos_text{1};
+      ELSE
+        abs_fail "argument", "TPWrite: Num or Bool needs a literal";
+        RETURN;
+      ENDIF
+    CASE "TPErase":
+      IF abs_npos <> 0 THEN
+        abs_fail "argument", "TPErase: takes 0 argument(s)";
+        RETURN;
+      ENDIF
+      TPErase;
+    CASE "ErrWrite":
+      IF abs_npos <> 2 OR abs_pos_type{1} <> TK_STR OR abs_pos_type{2} <> TK_STR THEN
+        abs_fail "argument", "ErrWrite: header, reason: literal strings";
+        RETURN;
+      ENDIF
+      s1 := abs_pos_text{2};
+      s2 := "";
+      s3 := "";
+      s4 := "";
+      o := abs_opt("RL2");
+      IF o > 0 s2 := abs_opt_text{o};
+      o := abs_opt("RL3");
+      IF o > 0 s3 := abs_opt_text{o};
+      o := abs_opt("RL4");
+      IF o > 0 s4 := abs_opt_text{o};
+      IF abs_opt("W") > 0 THEN
+        ErrWrite \W, abs_pos_text{1}, s1 \RL2:=s2 \RL3:=s3 \RL4:=s4;
+      ELSEIF abs_opt("I") > 0 THEN
+        ErrWrite \I, abs_pos_text{1}, s1 \RL2:=s2 \RL3:=s3 \RL4:=s4;
+      ELSE
+        ErrWrite abs_pos_text{1}, s1 \RL2:=s2 \RL3:=s3 \RL4:=s4;
+      ENDIF
+    DEFAULT:
+      abs_fail "unsupported", abs_ins;
+      RETURN;
+    ENDTEST
+    FOR i FROM 1 TO abs_nopt DO
+      IF NOT abs_opt_used{i} THEN
+        abs_fail "argument", abs_ins + ": optional " + abs_opt_name{i} + " not run";
+        RETURN;
+      ENDIF
+    ENDFOR
+    abs_executed := abs_executed + 1;
+    abs_send "OK " + NumToStr(abs_executed, 0) + " " + NumToStr(abs_line, 0) + " " + abs_ins;
+  ERROR
+    IF ERRNO = ERR_SOCK_CLOSED RAISE;
+    IF ERRNO = ERR_ALIASIO_DEF OR ERRNO = ERR_ALIASIO_TYPE THEN
+      abs_fail "signal", abs_ins + ": no signal " + abs_clip(abs_pos_text{1}, 24);
+    ELSEIF ERRNO = ERR_WAIT_MAXTIME THEN
+      abs_fail "wait-timeout", abs_ins + ": MaxTime ran out";
+    ELSE
+      abs_fail "argument", abs_ins + ": error " + NumToStr(ERRNO, 0);
+    ENDIF
+    RETURN;
+  ENDPROC
+
+  ! SetDO, Set, Reset, PulseDO, WaitDO on abs_do (aliased to the named signal).
+  PROC abs_run_do()
+    VAR num a;
+    VAR num b;
+    VAR num o;
+    TEST abs_ins
+    CASE "Set":
+      IF abs_npos <> 1 THEN
+        abs_fail "argument", "Set: takes 1 argument(s)";
+        RETURN;
+      ENDIF
+      Set abs_do;
+    CASE "Reset":
+      IF abs_npos <> 1 THEN
+        abs_fail "argument", "Reset: takes 1 argument(s)";
+        RETURN;
+      ENDIF
+      Reset abs_do;
+    CASE "PulseDO":
+      b := 0.2;
+      o := abs_opt("PLENGTH");
+      IF abs_npos <> 1 OR (o > 0 AND NOT abs_opt_num(o, b)) THEN
+        abs_fail "argument", "PulseDO: a signal and a PLength number";
+        RETURN;
+      ENDIF
+      IF abs_opt("HIGH") > 0 THEN
+        PulseDO \High \PLength:=b, abs_do;
+      ELSE
+        PulseDO \PLength:=b, abs_do;
+      ENDIF
+    CASE "SetDO":
+      IF abs_npos <> 2 OR NOT abs_dionum(2, a) THEN
+        abs_fail "argument", "SetDO: needs a signal and 0, 1, low or high";
+        RETURN;
+      ENDIF
+      o := abs_opt("SDELAY");
+      IF o = 0 THEN
+        SetDO abs_do, a;
+      ELSEIF abs_opt_num(o, b) THEN
+        SetDO \SDelay:=b, abs_do, a;
+      ELSE
+        abs_fail "argument", "SetDO: SDelay needs a number";
+        RETURN;
+      ENDIF
+    CASE "WaitDO":
+      IF abs_npos <> 2 OR NOT abs_dionum(2, a) THEN
+        abs_fail "argument", "WaitDO: needs a signal and 0, 1, low or high";
+        RETURN;
+      ENDIF
+      o := abs_opt("MAXTIME");
+      IF o = 0 THEN
+        WaitDO abs_do, a;
+      ELSEIF abs_opt_num(o, b) THEN
+        WaitDO abs_do, a \MaxTime:=b;
+      ELSE
+        abs_fail "argument", "WaitDO: MaxTime needs a number";
+        RETURN;
+      ENDIF
+    ENDTEST
   ENDPROC
 ENDMODULE

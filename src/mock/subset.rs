@@ -359,9 +359,8 @@ pub(crate) fn execute(
             let want = dionum(a.positional[1])
                 .ok_or_else(|| arg_err("the value must be 0, 1, low or high".into()))?;
             if a.take_opt("TimeFlag").is_some() {
-                return Err((
-                    ErrCode::Unsupported,
-                    format!("{statement} \\TimeFlag: the controller side sets no variables"),
+                return Err(arg_err(
+                    "\\TimeFlag is not executed: the controller side sets no variables".into(),
                 ));
             }
             let max_s = match a.take_opt("MaxTime") {
@@ -635,7 +634,7 @@ mod tests {
             ),
             (
                 "WaitDI di1, 1 \\TimeFlag:=flag;",
-                ErrCode::Unsupported,
+                ErrCode::Argument,
                 "TimeFlag",
             ),
             ("SetDO do1, 2;", ErrCode::Argument, "0, 1, low or high"),
