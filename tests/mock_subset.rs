@@ -13,8 +13,11 @@ mod daemon_support;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use abscomp::kinematics::RobotModel;
+use abscomp::mock::differential::check;
 use abscomp::mock::ledger::EVENTS_HEADER;
 use abscomp::mock::subset::EXECUTED;
+use abscomp::rapid::{Policy, RewriteOptions};
 use daemon_support::*;
 
 const J: &str = "[[10,20,30,0,40,0],[9E9,9E9,9E9,9E9,9E9,9E9]]";
@@ -99,8 +102,13 @@ fn robot_axes(text: &str) -> Vec<[f64; 6]> {
         .collect()
 }
 
-fn golden(name: &str) {
-    let program = std::fs::read_to_string(subset_dir().join(name)).unwrap();
+/// `name` streamed as it is, or with CR LF line ends and a UTF-8 byte order mark (the way
+/// a Windows OLP saves it).
+fn golden(name: &str, crlf: bool) {
+    let mut program = std::fs::read_to_string(subset_dir().join(name)).unwrap();
+    if crlf {
+        program = format!("\u{feff}{}", program.replace('\n', "\r\n"));
+    }
     let dir = tempfile::tempdir().unwrap();
     let ledger_path = dir.path().join("ledger.csv");
     let events_path = dir.path().join("events.csv");
@@ -163,12 +171,22 @@ fn golden(name: &str) {
 
 #[test]
 fn a_program_in_the_style_of_robodk_runs_unmodified_to_done() {
-    golden("robodk_style.mod");
+    golden("robodk_style.mod", false);
+}
+
+#[test]
+fn a_program_in_the_style_of_robodk_with_crlf_and_bom_runs_unmodified_to_done() {
+    golden("robodk_style.mod", true);
 }
 
 #[test]
 fn a_program_in_the_style_of_robotstudio_runs_unmodified_to_done() {
-    golden("robotstudio_style.mod");
+    golden("robotstudio_style.mod", false);
+}
+
+#[test]
+fn a_program_in_the_style_of_robotstudio_with_crlf_and_bom_runs_unmodified_to_done() {
+    golden("robotstudio_style.mod", true);
 }
 
 /// A mock with the golden programs' signals, its events file, and extra arguments.
@@ -453,4 +471,37 @@ fn through_serve_an_assignment_stops_the_program_before_its_next_move() {
     );
     assert!(replies.ends_with("DONE 1\n"), "{replies}");
     assert_eq!(ledger(&ledger_path).len(), 1);
+}
+
+#[test]
+fn executing_instructions_lets_no_uncompensated_move_through() {
+    // Instructions run now; a move hidden behind one (a missing `;`, a string, a split
+    // line) must still never run uncompensated, under both policies and any split.
+    let raw = "[[1,2,3,4,5,6],[9E9,9E9,9E9,9E9,9E9,9E9]]";
+    let programs = [
+        format!("WaitTime 1 MoveAbsJ {raw}, v100, fine, tool0;\n"),
+        format!("TPWrite \"x\" MoveAbsJ {raw}, v100, fine, tool0;\n"),
+        format!("ConfJ \\On\nMoveAbsJ {raw}, v100, fine, tool0;\n"),
+        format!("TPWrite \"MoveAbsJ {raw};\";\nAccSet 50, 100;\n"),
+        format!("AccSet 50, 100; VelSet 50, 800; MoveAbsJ {raw}, v100, fine, tool0;\n"),
+        format!("WaitTime \\InPos, 0.1;\nIF b MoveAbsJ {raw}, v100, fine, tool0;\n"),
+        format!("TPErase;\nn := 1;\nMoveAbsJ {raw}, v100, fine, tool0;\n"),
+    ];
+    let c = compensator(&params("paper-table-ii.toml"));
+    let limits = RobotModel::irb120().limits_deg;
+    let mut moved = 0;
+    for program in &programs {
+        for policy in [Policy::Reject, Policy::Warn] {
+            for chunk in [1, 3, 7, 4096] {
+                let o = RewriteOptions {
+                    policy,
+                    ..RewriteOptions::default()
+                };
+                let out = check(program.as_bytes(), &c, o, chunk, limits)
+                    .unwrap_or_else(|v| panic!("{policy:?} {program}: {v}"));
+                moved += out.moves_deg.len();
+            }
+        }
+    }
+    assert!(moved > 0, "some programs move (compensated)");
 }
