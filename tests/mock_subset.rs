@@ -304,14 +304,15 @@ fn wait_time_really_waits_scaled_by_time_scale() {
     );
     // The controller's clock counts the full waits.
     let evs = m.events();
-    assert!(evs[3].time_s - evs[0].time_s >= 0.6, "{evs:?}");
+    // Rows print ms: allow their rounding.
+    assert!(evs[3].time_s - evs[0].time_s >= 0.6 - 0.002, "{evs:?}");
     assert_fails(&m, "WaitTime -1;", "argument", "negative");
     assert_fails(&m, "WaitTime t;", "argument", "literal number");
     // --time-scale 0: no wait, the clock still counts it.
     let m0 = mock(&["--time-scale", "0"]);
     assert_runs(&m0, "TPErase;\nWaitTime 1000;\nTPErase;");
     let evs = m0.events();
-    assert!(evs[2].time_s - evs[0].time_s >= 1000.0, "{evs:?}");
+    assert!(evs[2].time_s - evs[0].time_s >= 1000.0 - 0.002, "{evs:?}");
 }
 
 #[test]

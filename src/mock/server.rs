@@ -120,6 +120,7 @@ pub async fn run(
             r = serve(stream, &config, &mut cell).instrument(span.clone()) => match r {
                 Ok(s) => span.in_scope(|| tracing::info!(
                     moves = s.moves,
+                    executed = s.executed,
                     bytes = s.bytes,
                     sha256 = %s.sha256,
                     dropped = s.dropped,
@@ -137,6 +138,8 @@ pub async fn run(
 struct Served {
     /// Moves executed.
     moves: u64,
+    /// Other instructions executed.
+    executed: u64,
     /// Bytes received.
     bytes: u64,
     /// SHA-256 of the bytes received, hex.
@@ -188,6 +191,7 @@ async fn serve(
                         tracing::warn!("dropping the connection after {n} moves (--fail-after)");
                         return Ok(Served {
                             moves: n,
+                            executed: it.executed(),
                             bytes,
                             sha256: hex(hasher),
                             dropped: true,
@@ -242,6 +246,7 @@ async fn serve(
             stream.shutdown().await?;
             return Ok(Served {
                 moves: it.moves(),
+                executed: it.executed(),
                 bytes,
                 sha256: hex(hasher),
                 dropped: false,
