@@ -386,6 +386,25 @@ fn wait_di_passes_on_the_input_value_and_times_out_otherwise() {
 }
 
 #[test]
+fn wait_di_passes_when_a_scheduled_change_comes_within_max_time() {
+    let m = mock(&["--time-scale", "0.1"]);
+    let t0 = Instant::now();
+    assert_runs(&m, "TPErase;\nWaitDI diLater, 1 \\MaxTime:=3;\nTPErase;");
+    assert!(t0.elapsed() >= Duration::from_millis(200), "2 s at a tenth");
+    let evs = m.events();
+    assert!(evs[2].time_s - evs[0].time_s >= 2.0 - 0.002, "{evs:?}");
+    // Each connection's clock starts at 0: the change is 2 s away again.
+    assert_fails(
+        &m,
+        "WaitDI diLater, 1 \\MaxTime:=1.5;",
+        "wait-timeout",
+        "not met within 1.5 s",
+    );
+    // A wait before it moves the clock past the change.
+    assert_runs(&m, "WaitTime 2.5;\nWaitDI diLater, 1 \\MaxTime:=0;");
+}
+
+#[test]
 fn wait_do_passes_on_the_output_value_and_times_out_otherwise() {
     let m = mock(&["--time-scale", "0"]);
     assert_runs(

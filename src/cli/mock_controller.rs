@@ -48,8 +48,9 @@ pub struct Args {
     /// I/O, messages), `n,time_s,after_move,line,statement,arguments`, flushed per row.
     #[arg(long)]
     events: Option<PathBuf>,
-    /// The simulated signals, CSV `name,value[,type]` (type DI by default, or DO, AI, AO,
-    /// GI, GO); a signal not listed does not exist (`ERR … signal`).
+    /// The simulated signals, CSV `name,value[,type[,at_s]]` (type DI by default, or DO,
+    /// AI, AO, GI, GO; a later line with `at_s` schedules an input's change at that many s
+    /// of each connection's clock); a signal not listed does not exist (`ERR … signal`).
     #[arg(long)]
     inputs: Option<PathBuf>,
     /// Factor on every wait (`WaitTime`, `\MaxTime`): 1 real time, 0.01 a hundred times

@@ -469,7 +469,9 @@ impl Interpreter {
         outcome: Result<Outcome, Fault>,
         actions: &mut Vec<Action>,
     ) {
-        let wait = |wait_s: f64, actions: &mut Vec<Action>| {
+        let clock_s = &mut self.controller.clock_s;
+        let mut wait = |wait_s: f64, actions: &mut Vec<Action>| {
+            *clock_s += wait_s;
             if wait_s > 0.0 {
                 actions.push(Action::Wait {
                     line,

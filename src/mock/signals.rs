@@ -1,7 +1,8 @@
 //! The mock controller's simulated I/O signals: a table of named digital, analog and group
 //! signals, read from the `--inputs` file. Outputs change when the program sets them;
 //! inputs keep the value the file gives them (the mock has no process that would change
-//! them), so a `WaitDI` either passes at once or waits out its `\MaxTime`.
+//! them) unless the file schedules a change, so a `WaitDI` passes at once, passes when a
+//! scheduled change comes, or waits out its `\MaxTime`.
 //!
 //! # The `--inputs` file
 //!
@@ -11,6 +12,11 @@
 //! skipped. Names are case-insensitive, as in RAPID. A signal that is not in the file does
 //! not exist: a statement that uses it gets `ERR <line> signal: …`.
 //!
+//! **A schedule:** `name,value,type,at_s` on a later line changes an input listed before
+//! to `value` at `at_s` seconds of the controller's clock on each connection (the clock
+//! runs with the program's waits, at their full length whatever `--time-scale` is; moves
+//! take no time). `diPart,0` then `diPart,1,DI,2` lets `WaitDI diPart, 1;` pass after 2 s.
+//!
 //! ```text
 //! # name,value,type
 //! diPartPresent,1
@@ -18,6 +24,7 @@
 //! doGripper,0,DO
 //! aoSpeed,0,AO
 //! goProgram,0,GO
+//! diPartPresent,0,DI,1.5
 //! ```
 
 use std::collections::HashMap;
@@ -80,6 +87,30 @@ pub struct Signal {
     pub kind: SignalType,
     /// Its present value (digital 0 or 1, group an integer, analog a number).
     pub value: f64,
+    /// Scheduled changes of an input: `(at_s, value)`, in time order.
+    pub schedule: Vec<(f64, f64)>,
+}
+
+impl Signal {
+    /// Its value at `t_s` on the controller's clock.
+    pub fn value_at(&self, t_s: f64) -> f64 {
+        self.schedule
+            .iter()
+            .take_while(|(at, _)| *at <= t_s)
+            .last()
+            .map_or(self.value, |(_, v)| *v)
+    }
+
+    /// The first time from `t_s` on at which it has `value`, if ever.
+    pub fn first_at(&self, t_s: f64, value: f64) -> Option<f64> {
+        if self.value_at(t_s) == value {
+            return Some(t_s);
+        }
+        self.schedule
+            .iter()
+            .find(|(at, v)| *at > t_s && *v == value)
+            .map(|(at, _)| *at)
+    }
 }
 
 /// A line of the `--inputs` file that cannot be read.
@@ -137,8 +168,10 @@ impl Signals {
                 message,
             };
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if !(2..=3).contains(&fields.len()) {
-                return Err(bad(format!("expected `name,value[,type]`, got `{line}`")));
+            if !(2..=4).contains(&fields.len()) {
+                return Err(bad(format!(
+                    "expected `name,value[,type[,at_s]]`, got `{line}`"
+                )));
             }
             let name = fields[0];
             if name.is_empty()
@@ -157,6 +190,35 @@ impl Signals {
                 .ok()
                 .filter(|v: &f64| v.is_finite())
                 .ok_or_else(|| bad(format!("value `{}` is not a number", fields[1])))?;
+            if let Some(at) = fields.get(3) {
+                let at_s: f64 = at
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| v.is_finite() && *v >= 0.0)
+                    .ok_or_else(|| bad(format!("time `{at}` is not a number of s")))?;
+                check_value(kind, value).map_err(|m| bad(format!("{name}: {m}")))?;
+                let sig = s
+                    .by_name
+                    .get_mut(&name.to_ascii_uppercase())
+                    .filter(|g| g.kind == kind)
+                    .ok_or_else(|| {
+                        bad(format!(
+                            "{name}: a change for a signal not listed before with type {}",
+                            kind.as_str()
+                        ))
+                    })?;
+                if !matches!(kind, SignalType::Di | SignalType::Ai | SignalType::Gi) {
+                    return Err(bad(format!("{name}: only inputs change on a schedule")));
+                }
+                if sig.schedule.last().is_some_and(|(t, _)| *t >= at_s) {
+                    return Err(bad(format!("{name}: changes must come in time order")));
+                }
+                sig.schedule.push((at_s, value));
+                continue;
+            }
+            if s.get(name).is_some() {
+                return Err(bad(format!("{name} is listed twice")));
+            }
             s.insert(name, kind, value)
                 .map_err(|m| bad(format!("{name}: {m}")))?;
         }
@@ -172,6 +234,7 @@ impl Signals {
                 name: name.to_string(),
                 kind,
                 value,
+                schedule: Vec::new(),
             },
         );
         Ok(())
@@ -232,6 +295,20 @@ mod tests {
     }
 
     #[test]
+    fn a_schedule_changes_an_input_at_its_times() {
+        let s = Signals::parse("diPart,0\ndiPart,1,DI,2\ndiPart,0,DI,5\n").unwrap();
+        let d = s.get("dipart").unwrap();
+        assert_eq!(
+            [0.0, 1.9, 2.0, 4.0, 5.0, 9.0].map(|t| d.value_at(t)),
+            [0.0, 0.0, 1.0, 1.0, 0.0, 0.0]
+        );
+        assert_eq!(d.first_at(0.5, 1.0), Some(2.0));
+        assert_eq!(d.first_at(3.0, 1.0), Some(3.0));
+        assert_eq!(d.first_at(3.0, 0.0), Some(5.0));
+        assert_eq!(d.first_at(6.0, 1.0), None);
+    }
+
+    #[test]
     fn bad_lines_are_refused_with_their_line_number() {
         for (text, want) in [
             ("di1\n", "line 1"),
@@ -240,6 +317,11 @@ mod tests {
             ("1di,1\n", "not a RAPID name"),
             ("di1,1,XX\n", "type `XX`"),
             ("go1,1.5,GO\n", "non-negative integer"),
+            ("di1,1\ndi1,0\n", "listed twice"),
+            ("di1,0,DI,1\n", "not listed before"),
+            ("do1,0,DO\ndo1,1,DO,1\n", "only inputs"),
+            ("di1,0\ndi1,1,DI,2\ndi1,0,DI,1\n", "time order"),
+            ("di1,0\ndi1,1,DI,-1\n", "not a number of s"),
         ] {
             let e = Signals::parse(text).unwrap_err().to_string();
             assert!(e.contains(want), "{text:?}: {e}");

@@ -67,6 +67,8 @@ pub struct Controller {
     pub settings: BTreeMap<&'static str, String>,
     /// The messages written (`TPWrite`, `ErrWrite`), in order; `TPErase` adds none.
     pub messages: Vec<String>,
+    /// The controller's clock on this connection, s: the waits so far at full length.
+    pub clock_s: f64,
 }
 
 /// The canonical name of an executed instruction `word` (any case).
@@ -371,23 +373,31 @@ pub(crate) fn execute(
                         .ok_or_else(|| arg_err("\\MaxTime needs a number of s".into()))?,
                 ),
             };
-            let now = c.signals.get(&signal).map_or(f64::NAN, |s| s.value);
-            if now != want {
-                let (wait, detail) = match max_s {
-                    Some(m) => (
-                        m,
-                        format!("{statement} {signal} = {want} not met within {m} s (it is {now})"),
-                    ),
-                    None => (
-                        0.0,
-                        format!(
-                            "{statement} {signal} = {want} can never be met: it is {now}, the \
-                             mock's inputs do not change, and there is no \\MaxTime"
+            let Some(sig) = c.signals.get(&signal) else {
+                return Err((ErrCode::Signal, signal));
+            };
+            let now = sig.value_at(c.clock_s);
+            match sig.first_at(c.clock_s, want) {
+                Some(t) if max_s.is_none_or(|m| t - c.clock_s <= m) => wait_s = t - c.clock_s,
+                _ => {
+                    let (wait, detail) = match max_s {
+                        Some(m) => (
+                            m,
+                            format!(
+                                "{statement} {signal} = {want} not met within {m} s (it is {now})"
+                            ),
                         ),
-                    ),
-                };
-                wait_s = wait;
-                timed_out = Some((ErrCode::WaitTimeout, detail));
+                        None => (
+                            0.0,
+                            format!(
+                                "{statement} {signal} = {want} can never be met: it is {now}, \
+                                 no change is scheduled (--inputs), and there is no \\MaxTime"
+                            ),
+                        ),
+                    };
+                    wait_s = wait;
+                    timed_out = Some((ErrCode::WaitTimeout, detail));
+                }
             }
         }
         "TPWrite" => {
