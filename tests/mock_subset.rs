@@ -287,6 +287,8 @@ fn settings_are_recorded_and_bad_ones_refused() {
     assert_fails(&m, "SingArea \\On;", "argument", "exactly one of");
     assert_fails(&m, "AccSet acc, 100;", "argument", "literal number");
     assert_fails(&m, "VelSet 50;", "argument", "takes 2");
+    assert_fails(&m, "ConfL \\On \\Off;", "argument", "exactly one of");
+    assert_fails(&m, "PathAccLim 1, TRUE;", "argument", "TRUE or FALSE");
 }
 
 #[test]
@@ -440,6 +442,7 @@ fn messages_are_recorded_and_non_literal_ones_refused() {
     );
     assert_fails(&m, "TPWrite \"x\" \\Pos:=p;", "argument", "\\Pos");
     assert_fails(&m, "ErrWrite \"Cell\";", "argument", "takes 2");
+    assert_fails(&m, "TPErase 1;", "argument", "takes 0");
 }
 
 #[test]
