@@ -122,12 +122,7 @@ fn every_controller_reply_of_the_mock_and_the_module_is_specified() {
 
 #[test]
 fn the_module_scans_cleanly_with_our_rapid_scanner() {
-    // The daemon's classifier takes `PathAccLim` with no required argument, but RAPID's
-    // has two (`PathAccLim AccLim [\\AccMax], DecelLim [\\DecelMax];`, as the module calls
-    // it): its four calls are commented out for the scan until the classifier is fixed.
     let m = module();
-    assert_eq!(m.matches("        PathAccLim p").count(), 4);
-    let m = m.replace("        PathAccLim p", "        ! PathAccLim p");
     let scan = scan_targets(m.as_bytes()).unwrap();
     assert!(scan.targets.is_empty(), "{:?}", scan.targets);
     assert!(scan.statements > 200, "{} statements", scan.statements);

@@ -454,3 +454,54 @@ fn invalid_options_are_refused_before_anything_is_emitted() {
         assert!(run.output.is_empty());
     }
 }
+
+/// Every instruction the controller side executes besides moves (PROTOCOL.md §3.2) is
+/// forwarded under `reject`, in the argument shapes RAPID writes; wrong argument counts are
+/// malformed.
+#[test]
+fn the_instructions_that_do_not_move_the_robot_pass_in_their_shapes() {
+    let ok = [
+        "ConfJ \\On;",
+        "ConfL \\Off;",
+        "SingArea \\Wrist;",
+        "AccSet 50, 100;",
+        "VelSet 50, 800;",
+        "PathAccLim TRUE \\AccMax:=4, FALSE;",
+        "PathAccLim FALSE, TRUE \\DecelMax:=4;",
+        "WaitTime \\InPos, 0.5;",
+        "SetDO doGrip, 1;",
+        "Set doGrip;",
+        "Reset doGrip;",
+        "PulseDO \\PLength:=0.2, doPulse;",
+        "SetAO aoSpeed, 5.5;",
+        "SetGO goProgram, 12;",
+        "WaitDI diReady, 1 \\MaxTime:=5;",
+        "WaitDO doGrip, 0;",
+        "TPWrite \"Cycle \" \\Num:=nCount;",
+        "TPErase;",
+        "ErrWrite \\W, \"abscomp\", \"check the part\";",
+        "MoveExtJ [[0,0,0,0,0,0],[250,9E9,9E9,9E9,9E9,9E9]], vrot50, fine;",
+    ];
+    for s in ok {
+        let src = format!("MODULE M\n  PROC main()\n    {s}\n  ENDPROC\nENDMODULE\n");
+        let out = rewrite_all(src.as_bytes(), &table_ii(), opts(Policy::Reject))
+            .unwrap_or_else(|e| panic!("{s}: {e}"));
+        assert_eq!(out.output, src.as_bytes(), "{s}");
+        assert_eq!(out.findings, 0, "{s}");
+    }
+    for s in [
+        "WaitTime;",
+        "SetDO doGrip;",
+        "AccSet 50;",
+        "TPWrite;",
+        "PathAccLim TRUE;",
+    ] {
+        let src = format!("MODULE M\n  PROC main()\n    {s}\n  ENDPROC\nENDMODULE\n");
+        let err = rewrite_all(src.as_bytes(), &table_ii(), opts(Policy::Warn)).unwrap_err();
+        assert!(
+            matches!(err.kind, RewriteErrorKind::Malformed(_)),
+            "{s}: {err}"
+        );
+        assert_eq!(err.line, 3, "{s}");
+    }
+}

@@ -75,7 +75,8 @@ pub(crate) const INSTRUCTIONS: &[Instruction] = &[
     ),
     ins("AccSet", 2, 2, "setting: acceleration"),
     ins("VelSet", 2, 2, "setting: velocity"),
-    ins("PathAccLim", 0, 0, "setting: path acceleration limits"),
+    // `PathAccLim AccLim [\AccMax], DecelLim [\DecelMax];`
+    ins("PathAccLim", 2, 2, "setting: path acceleration limits"),
     ins("WaitTime", 1, 1, "wait a time, s"),
     ins("SetDO", 2, 2, "digital output"),
     ins("Set", 1, 1, "digital output on"),
