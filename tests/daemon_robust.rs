@@ -197,8 +197,16 @@ fn a_stalled_controller_is_reported_with_the_last_line_it_could_have_received() 
     // count of whole lines in it: never less than was sent.
     assert_eq!(line, count_lf(&got));
     assert!(got.len() < program.len(), "the stall came before the end");
+    // The rewrite of whole lines past what arrived (a statement cut at the end of the
+    // input is an error, PROTOCOL.md §3.1, so the prefix ends at a line feed).
+    let prefix = &program[..program.len().min(got.len() + 4096)];
+    let prefix = &prefix[..prefix
+        .iter()
+        .rposition(|b| *b == b'\n')
+        .map_or(0, |i| i + 1)];
+    assert!(prefix.len() >= got.len(), "the prefix covers what arrived");
     let want = expected_rewrite(
-        &program[..program.len().min(got.len() + 4096)],
+        prefix,
         &params("paper-table-ii-smr.toml"),
         Default::default(),
     );
