@@ -114,9 +114,7 @@ fn wait_until_blocked(taken: &AtomicU64) {
     }
 }
 
-fn count_lf(bytes: &[u8]) -> u64 {
-    bytes.iter().filter(|b| **b == b'\n').count() as u64
-}
+use abscomp::lines::count_line_feeds as count_lf;
 
 /// The number in `ABSCOMP ERR <n> <code>:` of `line`, checking the code.
 fn err_number(line: &str, code: &str) -> u64 {

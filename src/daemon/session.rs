@@ -1474,9 +1474,7 @@ ENDMODULE";
             .into_bytes()
     }
 
-    fn count_lf(bytes: &[u8]) -> u64 {
-        bytes.iter().filter(|b| **b == b'\n').count() as u64
-    }
+    use crate::lines::count_line_feeds as count_lf;
 
     #[tokio::test]
     async fn a_slow_but_steady_controller_is_never_timed_out() {
